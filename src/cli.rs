@@ -1,0 +1,189 @@
+//! Command-line front end. Parses arguments (clap), resolves them with the config file into the
+//! library's typed settings, runs, and turns errors into one clear line and an exit code:
+//! 0 success, 1 failure, 2 usage error (clap's own).
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use anyhow::{Context, Result};
+use clap::{Parser, Subcommand};
+
+use unfold::config::Config;
+use unfold::mesh;
+use unfold::report::{self, InspectReport};
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "unfold",
+    version,
+    about = "Texture-atlas batch pipeline: unwrap, pack and bake triangle meshes"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Report a mesh's topology (components, boundary loops, genus) and what cleanup does to it.
+    Inspect {
+        /// Mesh file (.obj, .gltf, .glb).
+        mesh: PathBuf,
+        /// Print the report as JSON (stable field names, see `schema_version`).
+        #[arg(long)]
+        json: bool,
+        /// Config file whose `[cleanup]` section to apply.
+        #[arg(long)]
+        config: Option<PathBuf>,
+    },
+    /// Write the procedurally generated sample meshes (torus, genus-2, cylinder, crate, spheres).
+    Samples {
+        /// Output folder.
+        #[arg(long, short, default_value = "samples")]
+        out: PathBuf,
+        /// Also write the ~100k-face bumpy sphere used as a bake source (not committed).
+        #[arg(long)]
+        high: bool,
+    },
+}
+
+pub fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("unfold: error: {e:#}");
+            ExitCode::from(1)
+        }
+    }
+}
+
+fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Inspect { mesh, json, config } => {
+            let cfg = load_config(config.as_deref())?;
+            let asset = mesh::load(&mesh)?;
+            let rep = report::inspect(&asset, &cfg.cleanup)
+                .with_context(|| format!("{}", mesh.display()))?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&rep)?);
+            } else {
+                print!("{}", inspect_text(&rep));
+            }
+            Ok(())
+        }
+        Command::Samples { out, high } => {
+            std::fs::create_dir_all(&out)
+                .with_context(|| format!("{}: cannot create folder", out.display()))?;
+            for s in mesh::primitives::samples(high) {
+                let path = out.join(s.file);
+                let asset = mesh::Asset {
+                    path: path.clone(),
+                    mesh: s.mesh,
+                    origin: mesh::Origin::Obj {
+                        mtllibs: Vec::new(),
+                    },
+                };
+                let identity = mesh::OutputMesh::identity(&asset.mesh);
+                mesh::write(&path, &asset, &identity, mesh::WriteOptions::default())?;
+                println!(
+                    "{}: {} faces ({})",
+                    path.display(),
+                    asset.mesh.faces.len(),
+                    s.about
+                );
+            }
+            Ok(())
+        }
+    }
+}
+
+fn load_config(path: Option<&Path>) -> Result<Config> {
+    Ok(match path {
+        Some(p) => Config::load(p)?,
+        None => Config::default(),
+    })
+}
+
+fn inspect_text(r: &InspectReport) -> String {
+    let mut s = String::new();
+    let i = &r.input;
+    let attrs: Vec<&str> = [
+        (i.uv_sets > 0, "uv"),
+        (i.normals, "normals"),
+        (i.tangents, "tangents"),
+        (i.colors, "colors"),
+    ]
+    .iter()
+    .filter(|(on, _)| *on)
+    .map(|(_, n)| *n)
+    .collect();
+    let _ = writeln!(s, "{}", r.file);
+    let _ = writeln!(
+        s,
+        "  input    {} vertices, {} faces, {} material(s), {} group(s), attributes: {}",
+        i.vertices,
+        i.faces,
+        i.materials,
+        i.groups,
+        if attrs.is_empty() {
+            "none".to_string()
+        } else {
+            attrs.join(", ")
+        }
+    );
+    let _ = writeln!(
+        s,
+        "           index-based V-E+F = {} (before welding and repair)",
+        i.index_euler
+    );
+    let c = &r.cleanup;
+    let _ = writeln!(
+        s,
+        "  cleanup  welded {} vertices (distance {:.3e}); set aside: {} collapsed, {} zero-area, {} duplicate, {} double-sided, {} non-finite",
+        c.welded_vertices,
+        c.weld_distance,
+        c.collapsed_faces,
+        c.zero_area_faces,
+        c.duplicate_faces,
+        c.double_sided_faces,
+        c.non_finite_faces
+    );
+    let _ = writeln!(
+        s,
+        "           V-E+F after welding = {} (before non-manifold repair)",
+        c.welded_euler
+    );
+    let _ = writeln!(
+        s,
+        "           {} non-manifold edges split, {} vertices split into {} extra",
+        c.non_manifold_edges, c.split_vertices, c.added_vertices
+    );
+    let sf = &r.surface;
+    let _ = writeln!(
+        s,
+        "  surface  {} vertices, {} faces, {} component(s) ({} closed), {} boundary loop(s), χ = {}, genus = {}",
+        sf.vertices,
+        sf.faces,
+        sf.components,
+        sf.closed_components,
+        sf.boundary_loops,
+        sf.euler,
+        sf.genus
+    );
+    let _ = writeln!(
+        s,
+        "  {:>5} {:>8} {:>8} {:>8} {:>6} {:>6} {:>6}",
+        "comp", "faces", "verts", "edges", "loops", "euler", "genus"
+    );
+    for e in &r.components {
+        let st = &e.stats;
+        let _ = writeln!(
+            s,
+            "  {:>5} {:>8} {:>8} {:>8} {:>6} {:>6} {:>6}",
+            e.index, st.faces, st.vertices, st.edges, st.boundary_loops, st.euler, st.genus
+        );
+    }
+    s
+}

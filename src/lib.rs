@@ -1,0 +1,20 @@
+//! # unfold
+//!
+//! A texture-atlas batch pipeline for game assets: triangle meshes in (OBJ, glTF/GLB), meshes
+//! with a new UV set, a square atlas, baked maps and a report out.
+//!
+//! Data flows one way through the stages, each a function from typed input to typed output:
+//!
+//! ```text
+//! file --mesh::load--> Asset(Mesh) --mesh::clean--> Surface --topology--> Topology
+//!      (segment -> cut -> param -> validate -> pack -> bake: later stages)
+//!                          ... --mesh::write--> file
+//! ```
+//!
+//! Stages do no I/O; only [`mesh`] (reading/writing meshes), [`config`] and the binary touch
+//! the file system. See `ARCHITECTURE.md` for the invariants.
+
+pub mod config;
+pub mod fsutil;
+pub mod mesh;
+pub mod report;

@@ -1,0 +1,496 @@
+//! Cleanup: from whatever a file holds to a manifold, consistently oriented surface.
+//!
+//! Steps, each counted in the [`CleanupReport`]:
+//! 1. non-finite coordinates are an error, or (when configured) their faces are set aside;
+//! 2. vertices are welded by position within a tolerance relative to the bounding-box diagonal
+//!    (files split vertices at UV and normal seams; topology must not see those splits);
+//! 3. faces that collapse (a repeated welded vertex, or zero area) and faces that repeat another
+//!    face (same or opposite winding, i.e. double-sided copies) are set aside, each with a
+//!    *host* face whose chart it will borrow UVs from;
+//! 4. non-manifold edges (more than two faces, or two faces winding the same way) are split
+//!    into manifold pairs and boundaries, and vertices whose faces form several fans are split
+//!    into one vertex per fan.
+//!
+//! The [`Surface`] is what the stages see. The output keeps every input face in input order:
+//! set-aside faces are carried in [`CleanupReport::set_aside`], not lost.
+
+use std::collections::HashMap;
+
+use serde::Serialize;
+
+use super::Mesh;
+use super::topology::{self, NONE};
+
+/// What to do with vertices whose coordinates are NaN or infinite.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum NonFinitePolicy {
+    /// Fail with an error naming the first bad vertex.
+    #[default]
+    Error,
+    /// Set aside every face touching a bad vertex and go on.
+    DropFaces,
+}
+
+/// Cleanup settings (the `[cleanup]` config section).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CleanConfig {
+    /// Weld distance as a fraction of the bounding-box diagonal; 0 welds exact duplicates only.
+    pub weld_tolerance: f64,
+    /// Policy for NaN/Inf coordinates.
+    pub non_finite: NonFinitePolicy,
+    /// Drop degenerate and duplicate faces from the output instead of giving them UVs borrowed
+    /// from a neighbouring chart.
+    pub drop_degenerate: bool,
+}
+
+impl Default for CleanConfig {
+    fn default() -> Self {
+        CleanConfig {
+            weld_tolerance: 1e-6,
+            non_finite: NonFinitePolicy::Error,
+            drop_degenerate: false,
+        }
+    }
+}
+
+/// Why a face is not part of the surface.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SetAsideReason {
+    /// A corner has a NaN or infinite coordinate.
+    NonFinite,
+    /// Two corners weld to the same point (a zero-length edge).
+    CollapsedEdge,
+    /// Three distinct points on a line: zero area.
+    ZeroArea,
+    /// Repeats an earlier face with the same winding.
+    Duplicate,
+    /// Repeats an earlier face with the opposite winding (a double-sided copy).
+    DoubleSided,
+}
+
+/// A face kept out of the surface, and the surface face whose chart will give it UVs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub struct SetAside {
+    /// Input face index.
+    pub face: u32,
+    /// Why.
+    pub reason: SetAsideReason,
+    /// An input face of the surface sharing a point with it (for duplicates: the face it
+    /// repeats), or `None` when it touches nothing that survived.
+    pub host: Option<u32>,
+}
+
+/// What cleanup did, counted per step.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct CleanupReport {
+    /// Vertices in the input.
+    pub input_vertices: usize,
+    /// Faces in the input.
+    pub input_faces: usize,
+    /// Absolute weld distance used (tolerance × bbox diagonal).
+    pub weld_distance: f64,
+    /// Input vertices merged into another (input vertices − welded points).
+    pub welded_vertices: usize,
+    /// Vertices with NaN or infinite coordinates.
+    pub non_finite_vertices: usize,
+    /// V − E + F of the kept faces right after welding, before non-manifold repair.
+    pub welded_euler: i64,
+    /// Faces touching a non-finite vertex (with `non_finite = "drop_faces"`).
+    pub non_finite_faces: usize,
+    /// Faces with a zero-length edge after welding.
+    pub collapsed_faces: usize,
+    /// Faces with zero area.
+    pub zero_area_faces: usize,
+    /// Faces repeating another with the same winding.
+    pub duplicate_faces: usize,
+    /// Faces repeating another with opposite winding.
+    pub double_sided_faces: usize,
+    /// Edges shared by more than two faces, or by two faces winding the same way.
+    pub non_manifold_edges: usize,
+    /// Points that had to be split into several surface vertices (non-manifold vertices,
+    /// including those at the ends of split edges).
+    pub split_vertices: usize,
+    /// Surface vertices added by those splits.
+    pub added_vertices: usize,
+    /// Every set-aside face, in input order.
+    pub set_aside: Vec<SetAside>,
+}
+
+impl CleanupReport {
+    /// True when cleanup changed nothing but exact-duplicate welding.
+    pub fn is_clean(&self) -> bool {
+        self.set_aside.is_empty() && self.non_manifold_edges == 0 && self.split_vertices == 0
+    }
+}
+
+/// The manifold surface the stages work on.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Surface {
+    /// Position per surface vertex.
+    pub positions: Vec<[f64; 3]>,
+    /// Triangles over surface vertices, consistently oriented within each component.
+    pub faces: Vec<[u32; 3]>,
+    /// Input face per surface face.
+    pub face_source: Vec<u32>,
+    /// Welded point per surface vertex: vertices split apart by cleanup share a point, and so do
+    /// seam copies later on.
+    pub vertex_point: Vec<u32>,
+    /// Welded point per input vertex.
+    pub input_point: Vec<u32>,
+}
+
+/// A cleanup failure the configuration does not allow us to work around.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum CleanError {
+    /// A vertex coordinate is NaN or infinite and the policy is `error`.
+    #[error(
+        "vertex {vertex} has a non-finite coordinate ({value}); {count} such vertices in all \
+         (set [cleanup] non_finite = \"drop_faces\" to drop their faces)"
+    )]
+    NonFinite {
+        /// First offending vertex (0-based).
+        vertex: usize,
+        /// Its bad coordinate.
+        value: f64,
+        /// How many vertices are affected.
+        count: usize,
+    },
+    /// The non-manifold resolution did not converge (a bug, reported instead of looping).
+    #[error("could not make the surface manifold after {0} rounds")]
+    NonManifold(usize),
+}
+
+/// Cleans `mesh` into a manifold [`Surface`] and reports what was done.
+pub fn clean(mesh: &Mesh, cfg: &CleanConfig) -> Result<(Surface, CleanupReport), CleanError> {
+    let mut report = CleanupReport {
+        input_vertices: mesh.positions.len(),
+        input_faces: mesh.faces.len(),
+        ..CleanupReport::default()
+    };
+    let finite: Vec<bool> = mesh
+        .positions
+        .iter()
+        .map(|p| p.iter().all(|c| c.is_finite()))
+        .collect();
+    report.non_finite_vertices = finite.iter().filter(|&&f| !f).count();
+    if report.non_finite_vertices > 0 && cfg.non_finite == NonFinitePolicy::Error {
+        let vertex = finite.iter().position(|&f| !f).unwrap_or(0);
+        let value = mesh.positions[vertex]
+            .iter()
+            .copied()
+            .find(|c| !c.is_finite())
+            .unwrap_or(f64::NAN);
+        return Err(CleanError::NonFinite {
+            vertex,
+            value,
+            count: report.non_finite_vertices,
+        });
+    }
+
+    // 2. Weld.
+    let diag = mesh.bounds().map_or(0.0, |(lo, hi)| dist(lo, hi));
+    report.weld_distance = cfg.weld_tolerance.max(0.0) * diag;
+    let (input_point, point_pos) = weld(&mesh.positions, &finite, report.weld_distance);
+    let finite_inputs = finite.iter().filter(|&&f| f).count();
+    report.welded_vertices = finite_inputs - point_pos.len();
+
+    // 3. Classify faces in input order.
+    let mut active: Vec<u32> = Vec::with_capacity(mesh.faces.len());
+    let mut seen: HashMap<[u32; 3], u32> = HashMap::with_capacity(mesh.faces.len());
+    let mut pending: Vec<(u32, SetAsideReason, Option<u32>)> = Vec::new();
+    for (f, tri) in mesh.faces.iter().enumerate() {
+        let f = f as u32;
+        if tri.iter().any(|&v| !finite[v as usize]) {
+            pending.push((f, SetAsideReason::NonFinite, None));
+            continue;
+        }
+        let p = tri.map(|v| input_point[v as usize]);
+        if p[0] == p[1] || p[1] == p[2] || p[0] == p[2] {
+            pending.push((f, SetAsideReason::CollapsedEdge, None));
+            continue;
+        }
+        let [a, b, c] = p.map(|i| point_pos[i as usize]);
+        let lmax2 = dist2(a, b).max(dist2(b, c)).max(dist2(c, a));
+        let cr = cross(sub(b, a), sub(c, a));
+        // Double area against the longest edge squared: scale-free, so a tiny but well-shaped
+        // triangle survives and only a true needle (height < 1e-9 of its length) is dropped.
+        if dot(cr, cr).sqrt() <= 1e-9 * lmax2 {
+            pending.push((f, SetAsideReason::ZeroArea, None));
+            continue;
+        }
+        // Canonical rotation (smallest index first) keeps the winding in the key.
+        let r = (0..3).min_by_key(|&i| p[i]).unwrap_or(0);
+        let key = [p[r], p[(r + 1) % 3], p[(r + 2) % 3]];
+        let flipped = [key[0], key[2], key[1]];
+        if let Some(&orig) = seen.get(&key) {
+            pending.push((f, SetAsideReason::Duplicate, Some(orig)));
+            continue;
+        }
+        if let Some(&orig) = seen.get(&flipped) {
+            pending.push((f, SetAsideReason::DoubleSided, Some(orig)));
+            continue;
+        }
+        seen.insert(key, f);
+        active.push(f);
+    }
+    // χ right after welding, before any repair: what tools that only weld (trimesh, xatlas)
+    // see. Welding can pinch two boundaries together, which the repair below undoes.
+    let welded: Vec<[u32; 3]> = active
+        .iter()
+        .map(|&f| mesh.faces[f as usize].map(|v| input_point[v as usize]))
+        .collect();
+    report.welded_euler = topology::raw_euler(&welded).2;
+
+    // Host faces for collapsed ones: any surviving face sharing a point, lowest index first.
+    let mut point_face: Vec<u32> = vec![NONE; point_pos.len()];
+    for &f in &active {
+        for &v in &mesh.faces[f as usize] {
+            let p = input_point[v as usize] as usize;
+            if point_face[p] == NONE {
+                point_face[p] = f;
+            }
+        }
+    }
+    for (face, reason, host) in pending {
+        let host = host.or_else(|| {
+            mesh.faces[face as usize]
+                .iter()
+                .filter(|&&v| finite[v as usize])
+                .map(|&v| point_face[input_point[v as usize] as usize])
+                .find(|&h| h != NONE)
+        });
+        match reason {
+            SetAsideReason::NonFinite => report.non_finite_faces += 1,
+            SetAsideReason::CollapsedEdge => report.collapsed_faces += 1,
+            SetAsideReason::ZeroArea => report.zero_area_faces += 1,
+            SetAsideReason::Duplicate => report.duplicate_faces += 1,
+            SetAsideReason::DoubleSided => report.double_sided_faces += 1,
+        }
+        report.set_aside.push(SetAside { face, reason, host });
+    }
+
+    // 4. Manifold resolution.
+    let mut faces = welded;
+    let mut vertex_point: Vec<u32> = (0..point_pos.len() as u32).collect();
+    let mut forced: std::collections::HashSet<(u32, u32)> = std::collections::HashSet::new();
+    const MAX_ROUNDS: usize = 64;
+    let mut round = 0;
+    loop {
+        round += 1;
+        if round > MAX_ROUNDS {
+            return Err(CleanError::NonManifold(MAX_ROUNDS));
+        }
+        let (twin, bad_edges) = pair_halfedges(&faces, &forced);
+        if round == 1 {
+            report.non_manifold_edges = bad_edges;
+        }
+        // One vertex per fan.
+        let mut fans = topology::fan_classes(&twin);
+        let mut new_id: HashMap<u32, u32> = HashMap::new();
+        let mut new_point: Vec<u32> = Vec::with_capacity(vertex_point.len());
+        let mut new_faces = faces.clone();
+        for h in 0..twin.len() as u32 {
+            let root = fans.find(h);
+            let old = faces[(h / 3) as usize][(h % 3) as usize];
+            let id = *new_id.entry(root).or_insert_with(|| {
+                new_point.push(vertex_point[old as usize]);
+                (new_point.len() - 1) as u32
+            });
+            new_faces[(h / 3) as usize][(h % 3) as usize] = id;
+        }
+        faces = new_faces;
+        vertex_point = new_point;
+        // Does the index structure now agree with the pairing? Edges where it does not are
+        // unpaired outright in the next round, which always separates them further.
+        forced.clear();
+        let mut by_edge: HashMap<(u32, u32), Vec<u32>> = HashMap::new();
+        for h in 0..faces.len() as u32 * 3 {
+            let (a, b) = topology::endpoints(&faces, h);
+            by_edge.entry((a.min(b), a.max(b))).or_default().push(h);
+        }
+        for (key, hs) in &by_edge {
+            let consistent = match hs.as_slice() {
+                [_] => true,
+                [h0, h1] => {
+                    let (a0, _) = topology::endpoints(&faces, *h0);
+                    let (a1, _) = topology::endpoints(&faces, *h1);
+                    a0 != a1 && twin[*h0 as usize] == *h1
+                }
+                _ => false,
+            };
+            let opposite_unpaired = hs.len() == 2 && {
+                let (a0, _) = topology::endpoints(&faces, hs[0]);
+                let (a1, _) = topology::endpoints(&faces, hs[1]);
+                a0 != a1
+            };
+            // Two opposite half-edges the pairing left apart are simply glued next round.
+            if !consistent && !opposite_unpaired {
+                forced.insert(*key);
+            }
+        }
+        let all_consistent = by_edge.values().all(|hs| match hs.as_slice() {
+            [_] => true,
+            [h0, h1] => twin[*h0 as usize] == *h1,
+            _ => false,
+        });
+        if all_consistent {
+            break;
+        }
+    }
+
+    let mut copies = vec![0usize; point_pos.len()];
+    for &p in &vertex_point {
+        copies[p as usize] += 1;
+    }
+    report.split_vertices = copies.iter().filter(|&&c| c > 1).count();
+    report.added_vertices = copies.iter().map(|&c| c.saturating_sub(1)).sum();
+
+    let surface = Surface {
+        positions: vertex_point
+            .iter()
+            .map(|&p| point_pos[p as usize])
+            .collect(),
+        faces,
+        face_source: active,
+        vertex_point,
+        input_point,
+    };
+    Ok((surface, report))
+}
+
+/// Pairs half-edges into twins: along each undirected edge, each half-edge is matched with the
+/// first later unmatched half-edge running the other way (face order, so deterministic).
+/// Edges in `forced` stay unpaired. Returns the twin table and how many edges were
+/// non-manifold (more than two half-edges, or a same-direction pair).
+fn pair_halfedges(
+    faces: &[[u32; 3]],
+    forced: &std::collections::HashSet<(u32, u32)>,
+) -> (Vec<u32>, usize) {
+    let mut by_edge: HashMap<(u32, u32), Vec<u32>> = HashMap::with_capacity(faces.len() * 2);
+    let mut order: Vec<(u32, u32)> = Vec::new();
+    for h in 0..faces.len() as u32 * 3 {
+        let (a, b) = topology::endpoints(faces, h);
+        let key = (a.min(b), a.max(b));
+        by_edge
+            .entry(key)
+            .or_insert_with(|| {
+                order.push(key);
+                Vec::new()
+            })
+            .push(h);
+    }
+    let mut twin = vec![NONE; faces.len() * 3];
+    let mut bad = 0;
+    for key in &order {
+        let hs = &by_edge[key];
+        let start = |h: u32| topology::endpoints(faces, h).0;
+        let nonmanifold = hs.len() > 2 || (hs.len() == 2 && start(hs[0]) == start(hs[1]));
+        bad += usize::from(nonmanifold);
+        if forced.contains(key) {
+            continue;
+        }
+        for i in 0..hs.len() {
+            if twin[hs[i] as usize] != NONE {
+                continue;
+            }
+            if let Some(&j) = hs[i + 1..]
+                .iter()
+                .find(|&&t| twin[t as usize] == NONE && start(t) != start(hs[i]))
+            {
+                twin[hs[i] as usize] = j;
+                twin[j as usize] = hs[i];
+            }
+        }
+    }
+    (twin, bad)
+}
+
+/// Welds positions within `distance` (exact duplicates when 0). Returns the point per input
+/// vertex (non-finite vertices get their own points) and the point positions. Sequential in
+/// vertex order, so the first vertex of a cluster is its representative, deterministically.
+fn weld(positions: &[[f64; 3]], finite: &[bool], distance: f64) -> (Vec<u32>, Vec<[f64; 3]>) {
+    let mut point_of = vec![NONE; positions.len()];
+    let mut points: Vec<[f64; 3]> = Vec::new();
+    let mut non_finite_points = Vec::new();
+    if distance > 0.0 {
+        let cell = distance;
+        let key = |p: [f64; 3]| p.map(|c| (c / cell).floor() as i64);
+        let mut grid: HashMap<[i64; 3], Vec<u32>> = HashMap::new();
+        for (i, &p) in positions.iter().enumerate() {
+            if !finite[i] {
+                non_finite_points.push(i);
+                continue;
+            }
+            let k = key(p);
+            let mut best: Option<u32> = None;
+            for dx in -1..=1 {
+                for dy in -1..=1 {
+                    for dz in -1..=1 {
+                        if let Some(cands) = grid.get(&[k[0] + dx, k[1] + dy, k[2] + dz]) {
+                            for &q in cands {
+                                if dist2(points[q as usize], p) <= distance * distance
+                                    && best.is_none_or(|b| q < b)
+                                {
+                                    best = Some(q);
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+            point_of[i] = match best {
+                Some(q) => q,
+                None => {
+                    points.push(p);
+                    let q = (points.len() - 1) as u32;
+                    grid.entry(k).or_default().push(q);
+                    q
+                }
+            };
+        }
+    } else {
+        let mut exact: HashMap<[u64; 3], u32> = HashMap::new();
+        for (i, &p) in positions.iter().enumerate() {
+            if !finite[i] {
+                non_finite_points.push(i);
+                continue;
+            }
+            // +0.0 and -0.0 are the same place.
+            let k = p.map(|c| if c == 0.0 { 0 } else { c.to_bits() });
+            point_of[i] = *exact.entry(k).or_insert_with(|| {
+                points.push(p);
+                (points.len() - 1) as u32
+            });
+        }
+    }
+    for i in non_finite_points {
+        points.push(positions[i]);
+        point_of[i] = (points.len() - 1) as u32;
+    }
+    (point_of, points)
+}
+
+fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+fn dist2(a: [f64; 3], b: [f64; 3]) -> f64 {
+    let d = sub(a, b);
+    dot(d, d)
+}
+fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
+    dist2(a, b).sqrt()
+}
