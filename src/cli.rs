@@ -81,9 +81,7 @@ fn run(cli: Cli) -> Result<()> {
                 let asset = mesh::Asset {
                     path: path.clone(),
                     mesh: s.mesh,
-                    origin: mesh::Origin::Obj {
-                        mtllibs: Vec::new(),
-                    },
+                    origin: mesh::Origin::Obj(Default::default()),
                 };
                 let identity = mesh::OutputMesh::identity(&asset.mesh);
                 mesh::write(&path, &asset, &identity, mesh::WriteOptions::default())?;

@@ -196,7 +196,8 @@ pub fn clean(mesh: &Mesh, cfg: &CleanConfig) -> Result<(Surface, CleanupReport),
     report.weld_distance = cfg.weld_tolerance.max(0.0) * diag;
     let (input_point, point_pos) = weld(&mesh.positions, &finite, report.weld_distance);
     let finite_inputs = finite.iter().filter(|&&f| f).count();
-    report.welded_vertices = finite_inputs - point_pos.len();
+    // Non-finite vertices each keep a point of their own at the end of the point list.
+    report.welded_vertices = finite_inputs - (point_pos.len() - report.non_finite_vertices);
 
     // 3. Classify faces in input order.
     let mut active: Vec<u32> = Vec::with_capacity(mesh.faces.len());

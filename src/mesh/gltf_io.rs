@@ -444,12 +444,14 @@ fn percent_decode(s: &str) -> String {
     let mut i = 0;
     while i < b.len() {
         let hex = |c: u8| (c as char).to_digit(16);
-        if b[i] == b'%' && i + 2 < b.len()
-            && let (Some(h), Some(l)) = (hex(b[i + 1]), hex(b[i + 2])) {
-                out.push((h * 16 + l) as u8);
-                i += 3;
-                continue;
-            }
+        if b[i] == b'%'
+            && i + 2 < b.len()
+            && let (Some(h), Some(l)) = (hex(b[i + 1]), hex(b[i + 2]))
+        {
+            out.push((h * 16 + l) as u8);
+            i += 3;
+            continue;
+        }
         out.push(b[i]);
         i += 1;
     }
@@ -725,7 +727,7 @@ pub fn write(
     };
     let src: &GltfSource = match &asset.origin {
         Origin::Gltf(s) => s,
-        Origin::Obj { .. } => return write_fresh(path, &asset.mesh, out, options, format),
+        Origin::Obj(_) => return write_fresh(path, &asset.mesh, out, options, format),
     };
     let mut root = src.json.clone();
     let gltf_doc =

@@ -146,11 +146,8 @@ pub struct Asset {
 /// Format-specific parts of an [`Asset`] that are not geometry.
 #[derive(Debug, Clone)]
 pub enum Origin {
-    /// An OBJ file; its `mtllib` references, as written in the file.
-    Obj {
-        /// Material library paths as the file named them (relative to the file's folder).
-        mtllibs: Vec<String>,
-    },
+    /// An OBJ file (or a mesh made in code, written as OBJ).
+    Obj(obj::ObjSource),
     /// A glTF or GLB file.
     Gltf(Box<gltf_io::GltfSource>),
 }

@@ -15,6 +15,31 @@ use super::{Asset, Mesh, MeshError, Origin, OutputMesh};
 /// A face corner as written: 0-based indices into positions, texcoords and normals.
 type Corner = (u32, Option<u32>, Option<u32>);
 
+/// What an OBJ writer needs to reproduce the file's own indexing.
+#[derive(Debug, Clone, Default)]
+pub struct ObjSource {
+    /// Material library paths as the file named them (relative to the file's folder).
+    pub mtllibs: Vec<String>,
+    /// The file's arrays and index triples; `None` for meshes made in code.
+    pub indexing: Option<ObjIndexing>,
+}
+
+/// An OBJ file's `v`/`vt`/`vn` arrays in file order, and the `(v, vt, vn)` triple each loaded
+/// vertex was made from, so a mesh read from OBJ is written back with the same indices.
+#[derive(Debug, Clone, Default)]
+pub struct ObjIndexing {
+    /// `v` positions, unused ones included.
+    pub positions: Vec<[f64; 3]>,
+    /// Colours after `v`, if any position had them.
+    pub colors: Option<Vec<[f32; 4]>>,
+    /// `vt` values.
+    pub texcoords: Vec<[f32; 2]>,
+    /// `vn` values.
+    pub normals: Vec<[f32; 3]>,
+    /// 0-based `(v, vt, vn)` per loaded vertex.
+    pub corners: Vec<(u32, Option<u32>, Option<u32>)>,
+}
+
 struct RawFace {
     line: usize,
     corners: Vec<Corner>,
@@ -208,6 +233,7 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<Asset, MeshError> {
     let mut nrm = Vec::new();
     let mut col = Vec::new();
     let mut unified: HashMap<Corner, u32> = HashMap::new();
+    let mut vertex_corner: Vec<Corner> = Vec::new();
     let mut tri_scratch = Vec::new();
     for f in &faces {
         let ids: Vec<u32> = f
@@ -216,6 +242,7 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<Asset, MeshError> {
             .map(|&c| {
                 *unified.entry(c).or_insert_with(|| {
                     let id = mesh.positions.len() as u32;
+                    vertex_corner.push(c);
                     mesh.positions.push(positions[c.0 as usize]);
                     if any_uv {
                         uv0.push(c.1.map_or([0.0; 2], |t| texcoords[t as usize]));
@@ -247,7 +274,16 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<Asset, MeshError> {
     Ok(Asset {
         path: path.to_path_buf(),
         mesh,
-        origin: Origin::Obj { mtllibs },
+        origin: Origin::Obj(ObjSource {
+            mtllibs,
+            indexing: Some(ObjIndexing {
+                positions,
+                colors: any_color.then_some(colors),
+                texcoords,
+                normals,
+                corners: vertex_corner,
+            }),
+        }),
     })
 }
 
@@ -370,71 +406,97 @@ fn triangulate(pts: &[[f64; 3]], out: &mut Vec<[usize; 3]>) {
 
 /// Writes an OBJ with `v`, `vt`, `vn` and `f v/vt/vn`.
 ///
-/// Positions, UVs and normals are each de-duplicated by exact value, so a mesh that came from an
-/// OBJ is written back with the file's own position indexing, and seam vertices of an unwrap
-/// share their `v` line and differ only in `vt`. Colours follow `v` when the input had them.
+/// A mesh read from OBJ is written with the file's own `v`/`vt`/`vn` arrays and indices (a new
+/// UV set replaces `vt`), so an identity round trip reproduces the file's indexing. Anything
+/// else has positions, UVs and normals each de-duplicated by exact value, so seam copies of a
+/// vertex share their `v` line and differ only in `vt`.
 pub fn write(path: &Path, asset: &Asset, out: &OutputMesh) -> Result<(), MeshError> {
     let mesh = &asset.mesh;
     let mut text = String::with_capacity(out.faces.len() * 64);
     let _ = writeln!(text, "# written by unfold {}", env!("CARGO_PKG_VERSION"));
-    if let Origin::Obj { mtllibs } = &asset.origin {
-        let src_dir = asset.path.parent().unwrap_or(Path::new(""));
-        let dst_dir = path.parent().unwrap_or(Path::new(""));
-        for lib in mtllibs {
-            let target = src_dir.join(lib);
-            let rel = crate::fsutil::relative_to(&target, dst_dir);
-            let _ = writeln!(text, "mtllib {}", crate::fsutil::as_uri_path(&rel));
+    let indexing = match &asset.origin {
+        Origin::Obj(src) => {
+            let src_dir = asset.path.parent().unwrap_or(Path::new(""));
+            let dst_dir = path.parent().unwrap_or(Path::new(""));
+            for lib in &src.mtllibs {
+                let rel = crate::fsutil::relative_to(&src_dir.join(lib), dst_dir);
+                let _ = writeln!(text, "mtllib {}", crate::fsutil::as_uri_path(&rel));
+            }
+            src.indexing.as_ref()
         }
-    }
-
-    let uvs: Option<Vec<[f32; 2]>> = match &out.uv {
-        Some(uv) => Some(uv.clone()),
-        None => mesh
-            .uv_sets
-            .first()
-            .map(|set| out.vertex_source.iter().map(|&v| set[v as usize]).collect()),
+        Origin::Gltf(_) => None,
     };
+
+    let mut corner_ids: Vec<Corner> = Vec::with_capacity(out.vertex_source.len());
     let mut pos_ids: HashMap<[u64; 3], u32> = HashMap::new();
     let mut uv_ids: HashMap<[u32; 2], u32> = HashMap::new();
     let mut nrm_ids: HashMap<[u32; 3], u32> = HashMap::new();
-    let mut corner_ids: Vec<(u32, u32, u32)> = Vec::with_capacity(out.vertex_source.len());
     let (mut vlines, mut vtlines, mut vnlines) = (String::new(), String::new(), String::new());
-    for (o, &src) in out.vertex_source.iter().enumerate() {
-        let src = src as usize;
-        let p = mesh.positions[src];
-        let next = pos_ids.len() as u32;
-        let pid = *pos_ids.entry(p.map(f64::to_bits)).or_insert_with(|| {
+    let mut dedup_uv = |t: [f32; 2], vtlines: &mut String| {
+        let next = uv_ids.len() as u32;
+        *uv_ids.entry(t.map(f32::to_bits)).or_insert_with(|| {
+            let _ = writeln!(vtlines, "vt {} {}", t[0], t[1]);
+            next
+        })
+    };
+    if let Some(ix) = indexing {
+        for (k, p) in ix.positions.iter().enumerate() {
             let _ = write!(vlines, "v {} {} {}", p[0], p[1], p[2]);
-            if let Some(c) = &mesh.colors {
-                let c = c[src];
-                let _ = write!(vlines, " {} {} {}", c[0], c[1], c[2]);
+            if let Some(c) = &ix.colors {
+                let _ = write!(vlines, " {} {} {}", c[k][0], c[k][1], c[k][2]);
             }
             vlines.push('\n');
-            next
-        });
-        let tid = uvs.as_ref().map_or(0, |uv| {
-            let t = uv[o];
-            let next = uv_ids.len() as u32;
-            *uv_ids.entry(t.map(f32::to_bits)).or_insert_with(|| {
+        }
+        if out.uv.is_none() {
+            for t in &ix.texcoords {
                 let _ = writeln!(vtlines, "vt {} {}", t[0], t[1]);
+            }
+        }
+        for n in &ix.normals {
+            let _ = writeln!(vnlines, "vn {} {} {}", n[0], n[1], n[2]);
+        }
+        for (o, &src) in out.vertex_source.iter().enumerate() {
+            let (p, t, n) = ix.corners[src as usize];
+            let t = match &out.uv {
+                Some(uv) => Some(dedup_uv(uv[o], &mut vtlines)),
+                None => t,
+            };
+            corner_ids.push((p, t, n));
+        }
+    } else {
+        for (o, &src) in out.vertex_source.iter().enumerate() {
+            let src = src as usize;
+            let p = mesh.positions[src];
+            let next = pos_ids.len() as u32;
+            let pid = *pos_ids.entry(p.map(f64::to_bits)).or_insert_with(|| {
+                let _ = write!(vlines, "v {} {} {}", p[0], p[1], p[2]);
+                if let Some(c) = &mesh.colors {
+                    let c = c[src];
+                    let _ = write!(vlines, " {} {} {}", c[0], c[1], c[2]);
+                }
+                vlines.push('\n');
                 next
-            })
-        });
-        let nid = mesh.normals.as_ref().map_or(0, |nr| {
-            let n = nr[src];
-            let next = nrm_ids.len() as u32;
-            *nrm_ids.entry(n.map(f32::to_bits)).or_insert_with(|| {
-                let _ = writeln!(vnlines, "vn {} {} {}", n[0], n[1], n[2]);
-                next
-            })
-        });
-        corner_ids.push((pid, tid, nid));
+            });
+            let t = match &out.uv {
+                Some(uv) => Some(uv[o]),
+                None => mesh.uv_sets.first().map(|set| set[src]),
+            };
+            let tid = t.map(|t| dedup_uv(t, &mut vtlines));
+            let nid = mesh.normals.as_ref().map(|nr| {
+                let n = nr[src];
+                let next = nrm_ids.len() as u32;
+                *nrm_ids.entry(n.map(f32::to_bits)).or_insert_with(|| {
+                    let _ = writeln!(vnlines, "vn {} {} {}", n[0], n[1], n[2]);
+                    next
+                })
+            });
+            corner_ids.push((pid, tid, nid));
+        }
     }
     text.push_str(&vlines);
     text.push_str(&vtlines);
     text.push_str(&vnlines);
 
-    let (has_t, has_n) = (uvs.is_some(), mesh.normals.is_some());
     let (mut cur_group, mut cur_mat) = (u32::MAX, u32::MAX);
     for (f, &src_face) in out.faces.iter().zip(&out.face_source) {
         let g = mesh.face_group[src_face as usize];
@@ -450,13 +512,17 @@ pub fn write(path: &Path, asset: &Asset, out: &OutputMesh) -> Result<(), MeshErr
                 let _ = writeln!(text, "usemtl {name}");
             }
         }
+        // A face writes texture or normal indices only if all three corners have them.
+        let c = f.map(|v| corner_ids[v as usize]);
+        let has_t = c.iter().all(|x| x.1.is_some());
+        let has_n = c.iter().all(|x| x.2.is_some());
         text.push('f');
-        for &v in f {
-            let (p, t, n) = corner_ids[v as usize];
+        for (p, t, n) in c {
+            let (t, n) = (t.unwrap_or(0) + 1, n.unwrap_or(0) + 1);
             let _ = match (has_t, has_n) {
-                (true, true) => write!(text, " {}/{}/{}", p + 1, t + 1, n + 1),
-                (true, false) => write!(text, " {}/{}", p + 1, t + 1),
-                (false, true) => write!(text, " {}//{}", p + 1, n + 1),
+                (true, true) => write!(text, " {}/{t}/{n}", p + 1),
+                (true, false) => write!(text, " {}/{t}", p + 1),
+                (false, true) => write!(text, " {}//{n}", p + 1),
                 (false, false) => write!(text, " {}", p + 1),
             };
         }

@@ -7,6 +7,10 @@ use std::collections::HashMap;
 use super::Mesh;
 
 fn finish(mut m: Mesh, group: &str) -> Mesh {
+    // Six decimals: exact in OBJ text and compact, far below any weld tolerance we use.
+    for p in &mut m.positions {
+        *p = p.map(|c| (c * 1e6).round() / 1e6);
+    }
     m.face_material = vec![0; m.faces.len()];
     m.face_group = vec![0; m.faces.len()];
     m.materials = vec![String::new()];
@@ -368,7 +372,7 @@ pub fn samples(with_high: bool) -> Vec<Sample> {
         Sample {
             file: "genus2.obj",
             about: "closed, genus 2 (two merged tori)",
-            mesh: genus2(56),
+            mesh: genus2(36),
         },
         Sample {
             file: "cylinder_open.obj",

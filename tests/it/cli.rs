@@ -1,0 +1,69 @@
+//! Command-line behaviour that scripts depend on.
+
+use crate::common::*;
+
+#[test]
+fn inspect_json_is_stable_and_complete() {
+    let p = corpus("rocker-arm.obj");
+    let out = unfold(&["inspect", p.to_str().unwrap(), "--json"]);
+    assert_eq!(out.status.code(), Some(0));
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(r["schema_version"], 1);
+    assert_eq!(r["format"], "obj");
+    assert_eq!(r["input"]["faces"], 20088);
+    assert_eq!(r["surface"]["genus"], 1);
+    assert_eq!(r["components"][0]["genus"], 1);
+    assert_eq!(r["components"][0]["closed"], true);
+    for key in [
+        "welded_vertices",
+        "non_manifold_edges",
+        "split_vertices",
+        "set_aside",
+        "welded_euler",
+    ] {
+        assert!(!r["cleanup"][key].is_null(), "cleanup.{key} missing");
+    }
+    // Same input, same bytes.
+    let again = unfold(&["inspect", p.to_str().unwrap(), "--json"]);
+    assert_eq!(out.stdout, again.stdout);
+}
+
+#[test]
+fn inspect_text_reports_components_and_cleanup() {
+    let p = corpus("xatlas-edge-cases/double_sided.obj");
+    let out = unfold(&["inspect", p.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(0));
+    let s = String::from_utf8(out.stdout).unwrap();
+    assert!(s.contains("2 double-sided"), "{s}");
+    assert!(s.contains("genus = 0"), "{s}");
+}
+
+#[test]
+fn usage_errors_exit_2() {
+    let out = unfold(&["inspect"]);
+    assert_eq!(out.status.code(), Some(2));
+    let out = unfold(&["frobnicate"]);
+    assert_eq!(out.status.code(), Some(2));
+}
+
+#[test]
+fn samples_command_writes_every_sample() {
+    let d = temp_dir("cli-samples");
+    let out = unfold(&["samples", "--out", d.to_str().unwrap()]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for f in [
+        "torus.obj",
+        "genus2.obj",
+        "cylinder_open.obj",
+        "bumpy_sphere_low.obj",
+        "crate.obj",
+    ] {
+        assert!(d.join(f).exists(), "{f}");
+    }
+    assert!(!d.join("bumpy_sphere_high.obj").exists());
+}
