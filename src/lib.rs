@@ -16,5 +16,6 @@
 
 pub mod config;
 pub mod fsutil;
+pub mod hash;
 pub mod mesh;
 pub mod report;

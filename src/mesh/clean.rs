@@ -14,12 +14,11 @@
 //! The [`Surface`] is what the stages see. The output keeps every input face in input order:
 //! set-aside faces are carried in [`CleanupReport::set_aside`], not lost.
 
-use std::collections::HashMap;
-
 use serde::Serialize;
 
 use super::Mesh;
 use super::topology::{self, NONE};
+use crate::hash::{FastMap, FastSet};
 
 /// What to do with vertices whose coordinates are NaN or infinite.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Deserialize, Serialize)]
@@ -201,7 +200,7 @@ pub fn clean(mesh: &Mesh, cfg: &CleanConfig) -> Result<(Surface, CleanupReport),
 
     // 3. Classify faces in input order.
     let mut active: Vec<u32> = Vec::with_capacity(mesh.faces.len());
-    let mut seen: HashMap<[u32; 3], u32> = HashMap::with_capacity(mesh.faces.len());
+    let mut seen: FastMap<[u32; 3], u32> = FastMap::default();
     let mut pending: Vec<(u32, SetAsideReason, Option<u32>)> = Vec::new();
     for (f, tri) in mesh.faces.iter().enumerate() {
         let f = f as u32;
@@ -277,7 +276,7 @@ pub fn clean(mesh: &Mesh, cfg: &CleanConfig) -> Result<(Surface, CleanupReport),
     // 4. Manifold resolution.
     let mut faces = welded;
     let mut vertex_point: Vec<u32> = (0..point_pos.len() as u32).collect();
-    let mut forced: std::collections::HashSet<(u32, u32)> = std::collections::HashSet::new();
+    let mut forced: FastSet<u64> = FastSet::default();
     const MAX_ROUNDS: usize = 64;
     let mut round = 0;
     loop {
@@ -291,53 +290,43 @@ pub fn clean(mesh: &Mesh, cfg: &CleanConfig) -> Result<(Surface, CleanupReport),
         }
         // One vertex per fan.
         let mut fans = topology::fan_classes(&twin);
-        let mut new_id: HashMap<u32, u32> = HashMap::new();
+        let mut new_id: Vec<u32> = vec![NONE; twin.len()];
         let mut new_point: Vec<u32> = Vec::with_capacity(vertex_point.len());
         let mut new_faces = faces.clone();
         for h in 0..twin.len() as u32 {
-            let root = fans.find(h);
-            let old = faces[(h / 3) as usize][(h % 3) as usize];
-            let id = *new_id.entry(root).or_insert_with(|| {
+            let root = fans.find(h) as usize;
+            if new_id[root] == NONE {
+                let old = faces[(h / 3) as usize][(h % 3) as usize];
                 new_point.push(vertex_point[old as usize]);
-                (new_point.len() - 1) as u32
-            });
-            new_faces[(h / 3) as usize][(h % 3) as usize] = id;
+                new_id[root] = (new_point.len() - 1) as u32;
+            }
+            new_faces[(h / 3) as usize][(h % 3) as usize] = new_id[root];
         }
         faces = new_faces;
         vertex_point = new_point;
-        // Does the index structure now agree with the pairing? Edges where it does not are
-        // unpaired outright in the next round, which always separates them further.
-        forced.clear();
-        let mut by_edge: HashMap<(u32, u32), Vec<u32>> = HashMap::new();
-        for h in 0..faces.len() as u32 * 3 {
-            let (a, b) = topology::endpoints(&faces, h);
-            by_edge.entry((a.min(b), a.max(b))).or_default().push(h);
+        // With no non-manifold edge the pairing is the index structure's own, and a fan split
+        // keeps twins on shared vertex ids (both ends of a twin pair are in one fan), so the
+        // check below cannot fail: skip its sort.
+        if bad_edges == 0 && forced.is_empty() {
+            break;
         }
-        for (key, hs) in &by_edge {
-            let consistent = match hs.as_slice() {
-                [_] => true,
-                [h0, h1] => {
-                    let (a0, _) = topology::endpoints(&faces, *h0);
-                    let (a1, _) = topology::endpoints(&faces, *h1);
-                    a0 != a1 && twin[*h0 as usize] == *h1
+        // Does the index structure now agree with the pairing? Edges where it does not are
+        // unpaired outright in the next round, which always separates them further; two
+        // opposite half-edges the pairing left apart are simply glued next round.
+        forced.clear();
+        let mut all_consistent = true;
+        for run in topology::runs(&topology::edge_runs(&faces)) {
+            let start = |h: u32| topology::endpoints(&faces, h).0;
+            match run {
+                [_] => {}
+                [(_, h0), (_, h1)] if twin[*h0 as usize] == *h1 => {}
+                [(_, h0), (_, h1)] if start(*h0) != start(*h1) => all_consistent = false,
+                _ => {
+                    all_consistent = false;
+                    forced.insert(run[0].0);
                 }
-                _ => false,
-            };
-            let opposite_unpaired = hs.len() == 2 && {
-                let (a0, _) = topology::endpoints(&faces, hs[0]);
-                let (a1, _) = topology::endpoints(&faces, hs[1]);
-                a0 != a1
-            };
-            // Two opposite half-edges the pairing left apart are simply glued next round.
-            if !consistent && !opposite_unpaired {
-                forced.insert(*key);
             }
         }
-        let all_consistent = by_edge.values().all(|hs| match hs.as_slice() {
-            [_] => true,
-            [h0, h1] => twin[*h0 as usize] == *h1,
-            _ => false,
-        });
         if all_consistent {
             break;
         }
@@ -367,43 +356,27 @@ pub fn clean(mesh: &Mesh, cfg: &CleanConfig) -> Result<(Surface, CleanupReport),
 /// first later unmatched half-edge running the other way (face order, so deterministic).
 /// Edges in `forced` stay unpaired. Returns the twin table and how many edges were
 /// non-manifold (more than two half-edges, or a same-direction pair).
-fn pair_halfedges(
-    faces: &[[u32; 3]],
-    forced: &std::collections::HashSet<(u32, u32)>,
-) -> (Vec<u32>, usize) {
-    let mut by_edge: HashMap<(u32, u32), Vec<u32>> = HashMap::with_capacity(faces.len() * 2);
-    let mut order: Vec<(u32, u32)> = Vec::new();
-    for h in 0..faces.len() as u32 * 3 {
-        let (a, b) = topology::endpoints(faces, h);
-        let key = (a.min(b), a.max(b));
-        by_edge
-            .entry(key)
-            .or_insert_with(|| {
-                order.push(key);
-                Vec::new()
-            })
-            .push(h);
-    }
+fn pair_halfedges(faces: &[[u32; 3]], forced: &FastSet<u64>) -> (Vec<u32>, usize) {
     let mut twin = vec![NONE; faces.len() * 3];
     let mut bad = 0;
-    for key in &order {
-        let hs = &by_edge[key];
-        let start = |h: u32| topology::endpoints(faces, h).0;
-        let nonmanifold = hs.len() > 2 || (hs.len() == 2 && start(hs[0]) == start(hs[1]));
+    let start = |h: u32| topology::endpoints(faces, h).0;
+    for run in topology::runs(&topology::edge_runs(faces)) {
+        let nonmanifold = run.len() > 2 || (run.len() == 2 && start(run[0].1) == start(run[1].1));
         bad += usize::from(nonmanifold);
-        if forced.contains(key) {
+        if forced.contains(&run[0].0) {
             continue;
         }
-        for i in 0..hs.len() {
-            if twin[hs[i] as usize] != NONE {
+        for i in 0..run.len() {
+            let h = run[i].1;
+            if twin[h as usize] != NONE {
                 continue;
             }
-            if let Some(&j) = hs[i + 1..]
+            if let Some(&(_, t)) = run[i + 1..]
                 .iter()
-                .find(|&&t| twin[t as usize] == NONE && start(t) != start(hs[i]))
+                .find(|&&(_, t)| twin[t as usize] == NONE && start(t) != start(h))
             {
-                twin[hs[i] as usize] = j;
-                twin[j as usize] = hs[i];
+                twin[h as usize] = t;
+                twin[t as usize] = h;
             }
         }
     }
@@ -420,7 +393,7 @@ fn weld(positions: &[[f64; 3]], finite: &[bool], distance: f64) -> (Vec<u32>, Ve
     if distance > 0.0 {
         let cell = distance;
         let key = |p: [f64; 3]| p.map(|c| (c / cell).floor() as i64);
-        let mut grid: HashMap<[i64; 3], Vec<u32>> = HashMap::new();
+        let mut grid: FastMap<[i64; 3], Vec<u32>> = FastMap::default();
         for (i, &p) in positions.iter().enumerate() {
             if !finite[i] {
                 non_finite_points.push(i);
@@ -454,7 +427,7 @@ fn weld(positions: &[[f64; 3]], finite: &[bool], distance: f64) -> (Vec<u32>, Ve
             };
         }
     } else {
-        let mut exact: HashMap<[u64; 3], u32> = HashMap::new();
+        let mut exact: FastMap<[u64; 3], u32> = FastMap::default();
         for (i, &p) in positions.iter().enumerate() {
             if !finite[i] {
                 non_finite_points.push(i);

@@ -161,21 +161,46 @@ pub(crate) fn fan_classes(twin: &[u32]) -> DisjointSets {
     ds
 }
 
+/// Undirected edge key: both endpoints in one `u64`, smaller first.
+#[inline]
+pub(crate) fn edge_key(a: u32, b: u32) -> u64 {
+    let (lo, hi) = if a < b { (a, b) } else { (b, a) };
+    (lo as u64) << 32 | hi as u64
+}
+
+/// Every half-edge with its undirected edge key, sorted by key and then by half-edge id, so
+/// each run of equal keys lists one edge's half-edges in face order. Sorting beats hashing
+/// here: one pass, no per-edge allocation, and the order is deterministic by construction.
+pub(crate) fn edge_runs(faces: &[[u32; 3]]) -> Vec<(u64, u32)> {
+    let mut v: Vec<(u64, u32)> = (0..faces.len() as u32 * 3)
+        .map(|h| {
+            let (a, b) = endpoints(faces, h);
+            (edge_key(a, b), h)
+        })
+        .collect();
+    v.sort_unstable();
+    v
+}
+
+/// Splits the sorted output of [`edge_runs`] into runs of one edge each.
+pub(crate) fn runs(sorted: &[(u64, u32)]) -> impl Iterator<Item = &[(u64, u32)]> {
+    sorted.chunk_by(|a, b| a.0 == b.0)
+}
+
 /// Twin table from vertex indices, or the first non-manifold edge.
 pub fn twins(faces: &[[u32; 3]]) -> Result<Vec<u32>, TopologyError> {
-    let mut map: std::collections::HashMap<(u32, u32), u32> =
-        std::collections::HashMap::with_capacity(faces.len() * 3);
-    for h in 0..faces.len() as u32 * 3 {
-        let (a, b) = endpoints(faces, h);
-        if map.insert((a, b), h).is_some() {
-            return Err(TopologyError::NonManifoldEdge { a, b });
-        }
-    }
     let mut twin = vec![NONE; faces.len() * 3];
-    for h in 0..faces.len() as u32 * 3 {
-        let (a, b) = endpoints(faces, h);
-        if let Some(&t) = map.get(&(b, a)) {
-            twin[h as usize] = t;
+    for run in runs(&edge_runs(faces)) {
+        match run {
+            [_] => {}
+            [(_, h0), (_, h1)] if endpoints(faces, *h0).0 != endpoints(faces, *h1).0 => {
+                twin[*h0 as usize] = *h1;
+                twin[*h1 as usize] = *h0;
+            }
+            _ => {
+                let (a, b) = endpoints(faces, run[0].1);
+                return Err(TopologyError::NonManifoldEdge { a, b });
+            }
         }
     }
     Ok(twin)
