@@ -33,9 +33,12 @@ enum Command {
         /// Print the report as JSON (stable field names, see `schema_version`).
         #[arg(long)]
         json: bool,
-        /// Config file whose `[cleanup]` section to apply.
+        /// Config file whose `[cleanup]` (and, with --charts, `[segment]`) section to apply.
         #[arg(long)]
         config: Option<PathBuf>,
+        /// Also segment the surface and cut seams; report charts, disks and seam length.
+        #[arg(long)]
+        charts: bool,
     },
     /// Write the procedurally generated sample meshes (torus, genus-2, cylinder, crate, spheres).
     Samples {
@@ -61,10 +64,15 @@ pub fn main() -> ExitCode {
 
 fn run(cli: Cli) -> Result<()> {
     match cli.command {
-        Command::Inspect { mesh, json, config } => {
+        Command::Inspect {
+            mesh,
+            json,
+            config,
+            charts,
+        } => {
             let cfg = load_config(config.as_deref())?;
             let asset = mesh::load(&mesh)?;
-            let rep = report::inspect(&asset, &cfg.cleanup)
+            let rep = report::inspect(&asset, &cfg.cleanup, charts.then_some(&cfg.segment))
                 .with_context(|| format!("{}", mesh.display()))?;
             if json {
                 println!("{}", serde_json::to_string_pretty(&rep)?);
@@ -175,6 +183,22 @@ fn inspect_text(r: &InspectReport) -> String {
         "  {:>5} {:>8} {:>8} {:>8} {:>6} {:>6} {:>6}",
         "comp", "faces", "verts", "edges", "loops", "euler", "genus"
     );
+    if let Some(c) = &r.charts {
+        let _ = writeln!(
+            s,
+            "  charts   {} charts ({} disks), {} seam edges ({} interior cuts), seam length {:.4} ({:.3} × sqrt(area)), largest chart {:.1}% of area, projected L2 stretch {:.4}; {:.1} ms segment, {:.1} ms cut",
+            c.charts,
+            c.disk_charts,
+            c.seam_edges,
+            c.interior_cuts,
+            c.seam_length,
+            c.seam_length_relative,
+            c.largest_chart_share * 100.0,
+            c.projected_stretch_mean,
+            c.milliseconds[0],
+            c.milliseconds[1]
+        );
+    }
     for e in &r.components {
         let st = &e.stats;
         let _ = writeln!(

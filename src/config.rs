@@ -16,6 +16,8 @@ use crate::mesh::clean::CleanConfig;
 pub struct Config {
     /// `[cleanup]`: welding, degenerate faces, non-finite coordinates.
     pub cleanup: CleanConfig,
+    /// `[segment]`: how the surface is divided into charts.
+    pub segment: crate::segment::SegmentConfig,
     /// `[output]`: how meshes are written.
     pub output: OutputConfig,
 }

@@ -15,7 +15,10 @@
 //! the file system. See `ARCHITECTURE.md` for the invariants.
 
 pub mod config;
+pub mod cut;
 pub mod fsutil;
+pub mod geom;
 pub mod hash;
 pub mod mesh;
 pub mod report;
+pub mod segment;

@@ -6,9 +6,12 @@
 
 use serde::Serialize;
 
+use crate::cut::{self as cutting, Cut};
+use crate::mesh::clean::Surface;
 use crate::mesh::clean::{self, CleanConfig, CleanupReport};
 use crate::mesh::topology::{self, Topology};
-use crate::mesh::{Asset, Format};
+use crate::mesh::{Asset, Format, Mesh};
+use crate::segment::{self, SegmentConfig};
 
 /// Version of the JSON report layout.
 pub const SCHEMA_VERSION: u32 = 1;
@@ -30,6 +33,32 @@ pub struct InspectReport {
     pub surface: SurfaceSummary,
     /// Per connected component of the cleaned surface, in order of first face.
     pub components: Vec<ComponentEntry>,
+    /// Segmentation and seam cutting, when asked for (`inspect --charts`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub charts: Option<ChartSummary>,
+}
+
+/// What segmentation and cutting made of the surface.
+#[derive(Debug, Clone, Serialize)]
+pub struct ChartSummary {
+    /// Charts after cutting.
+    pub charts: usize,
+    /// Charts that are topological disks (χ = 1, one boundary loop): must equal `charts`.
+    pub disk_charts: usize,
+    /// Seam edges: borders between charts plus cuts inside charts.
+    pub seam_edges: usize,
+    /// Of those, cuts inside a chart (to open annuli, handles, closed charts).
+    pub interior_cuts: usize,
+    /// Total seam length, in model units.
+    pub seam_length: f64,
+    /// Seam length / sqrt(surface area): scale-free, comparable across meshes.
+    pub seam_length_relative: f64,
+    /// Area of the largest chart / surface area.
+    pub largest_chart_share: f64,
+    /// Area-weighted mean of each chart's projected L2 stretch (an upper bound for LSCM).
+    pub projected_stretch_mean: f64,
+    /// Milliseconds spent in segmentation and in cutting.
+    pub milliseconds: [f64; 2],
 }
 
 /// The loaded mesh before cleanup.
@@ -100,10 +129,17 @@ pub enum InspectError {
     /// Cleanup produced a non-manifold surface (a bug in cleanup, reported, not hidden).
     #[error("cleaned surface is not manifold: {0}")]
     Topology(#[from] topology::TopologyError),
+    /// A chart could not be cut into a disk.
+    #[error(transparent)]
+    Cut(#[from] crate::cut::CutError),
 }
 
-/// Cleans an asset and summarises it.
-pub fn inspect(asset: &Asset, cfg: &CleanConfig) -> Result<InspectReport, InspectError> {
+/// Cleans an asset and summarises it; with `segment`, also segments and cuts it.
+pub fn inspect(
+    asset: &Asset,
+    cfg: &CleanConfig,
+    segment: Option<&SegmentConfig>,
+) -> Result<InspectReport, InspectError> {
     let mesh = &asset.mesh;
     let (surface, cleanup) = clean::clean(mesh, cfg)?;
     let topo = Topology::build(&surface.faces, surface.positions.len())?;
@@ -146,7 +182,12 @@ pub fn inspect(asset: &Asset, cfg: &CleanConfig) -> Result<InspectReport, Inspec
         euler: topo.components.iter().map(|c| c.euler).sum(),
         genus: topo.components.iter().map(|c| c.genus).sum(),
     };
+    let charts = match segment {
+        Some(seg) => Some(chart_summary(mesh, &surface, &topo, seg)?),
+        None => None,
+    };
     Ok(InspectReport {
+        charts,
         schema_version: SCHEMA_VERSION,
         file: asset.path.display().to_string(),
         format: Format::from_path(&asset.path),
@@ -155,4 +196,77 @@ pub fn inspect(asset: &Asset, cfg: &CleanConfig) -> Result<InspectReport, Inspec
         surface: surface_summary,
         components,
     })
+}
+
+/// Segments and cuts a cleaned surface and measures the result.
+pub fn chart_summary(
+    mesh: &Mesh,
+    surface: &Surface,
+    topo: &Topology,
+    cfg: &SegmentConfig,
+) -> Result<ChartSummary, InspectError> {
+    let t0 = std::time::Instant::now();
+    let charts = segment::segment(mesh, surface, topo, cfg);
+    let t1 = std::time::Instant::now();
+    let cut = cutting::cut(surface, topo, &charts)?;
+    let t2 = std::time::Instant::now();
+    Ok(measure_charts(
+        mesh,
+        surface,
+        topo,
+        cfg,
+        &cut,
+        [t1 - t0, t2 - t1],
+    ))
+}
+
+fn measure_charts(
+    mesh: &Mesh,
+    surface: &Surface,
+    topo: &Topology,
+    cfg: &SegmentConfig,
+    cut: &Cut,
+    times: [std::time::Duration; 2],
+) -> ChartSummary {
+    let geom = segment::FaceGeom::new(mesh, surface, topo, cfg);
+    let total_area: f64 = geom.area.iter().sum();
+    let seam_length: f64 = cut.seams.iter().map(|&h| geom.edge_len[h as usize]).sum();
+    let mut largest: f64 = 0.0;
+    let mut stretch_acc = 0.0;
+    let mut disks = 0;
+    for c in &cut.charts {
+        let area: f64 = c.face_surface.iter().map(|&f| geom.area[f as usize]).sum();
+        largest = largest.max(area);
+        let st = segment::projected_stretch(&geom, &c.face_surface);
+        if st.is_finite() {
+            stretch_acc += st * area;
+        } else {
+            stretch_acc = f64::INFINITY;
+        }
+        let ok = Topology::build(&c.faces, c.vertex_surface.len())
+            .is_ok_and(|t| t.components.len() == 1 && t.components[0].is_disk());
+        disks += usize::from(ok);
+    }
+    let share = |x: f64| {
+        if total_area > 0.0 {
+            x / total_area
+        } else {
+            0.0
+        }
+    };
+    ChartSummary {
+        charts: cut.charts.len(),
+        disk_charts: disks,
+        seam_edges: cut.seams.len(),
+        interior_cuts: cut.interior_cuts,
+        seam_length,
+        seam_length_relative: if total_area > 0.0 {
+            seam_length / total_area.sqrt()
+        } else {
+            0.0
+        },
+        largest_chart_share: share(largest),
+        projected_stretch_mean: share(stretch_acc),
+        milliseconds: times.map(|d| d.as_secs_f64() * 1e3),
+    }
 }

@@ -18,6 +18,7 @@ use serde::Serialize;
 
 use super::Mesh;
 use super::topology::{self, NONE};
+use crate::geom::{cross, dist2, dot, norm, sub};
 use crate::hash::{FastMap, FastSet};
 
 /// What to do with vertices whose coordinates are NaN or infinite.
@@ -191,7 +192,7 @@ pub fn clean(mesh: &Mesh, cfg: &CleanConfig) -> Result<(Surface, CleanupReport),
     }
 
     // 2. Weld.
-    let diag = mesh.bounds().map_or(0.0, |(lo, hi)| dist(lo, hi));
+    let diag = mesh.bounds().map_or(0.0, |(lo, hi)| norm(sub(hi, lo)));
     report.weld_distance = cfg.weld_tolerance.max(0.0) * diag;
     let (input_point, point_pos) = weld(&mesh.positions, &finite, report.weld_distance);
     let finite_inputs = finite.iter().filter(|&&f| f).count();
@@ -446,25 +447,4 @@ fn weld(positions: &[[f64; 3]], finite: &[bool], distance: f64) -> (Vec<u32>, Ve
         point_of[i] = (points.len() - 1) as u32;
     }
     (point_of, points)
-}
-
-fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
-}
-fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-fn dist2(a: [f64; 3], b: [f64; 3]) -> f64 {
-    let d = sub(a, b);
-    dot(d, d)
-}
-fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
-    dist2(a, b).sqrt()
 }

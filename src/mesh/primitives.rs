@@ -5,6 +5,7 @@
 use std::collections::HashMap;
 
 use super::Mesh;
+use crate::geom::{cross, dot, normalize, sub};
 
 fn finish(mut m: Mesh, group: &str) -> Mesh {
     // Six decimals: exact in OBJ text and compact, far below any weld tolerance we use.
@@ -16,11 +17,6 @@ fn finish(mut m: Mesh, group: &str) -> Mesh {
     m.materials = vec![String::new()];
     m.groups = vec![group.to_string()];
     m
-}
-
-fn normalize(v: [f64; 3]) -> [f64; 3] {
-    let l = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
-    if l > 0.0 { v.map(|c| c / l) } else { v }
 }
 
 /// A torus around the y axis: genus 1, closed. `major`/`minor` radii, `nu` segments around the
@@ -334,20 +330,6 @@ pub fn marching_tetrahedra(
         }
     }
     finish(m, "implicit")
-}
-
-fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
-}
-fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
 /// A named sample mesh and the file it is written to under `samples/`.

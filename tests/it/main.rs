@@ -5,9 +5,11 @@
 //! - `bad_input`: every malformed input is one clear error line and exit code 1, never a panic
 //! - `fuzz`: random bytes and random index buffers never panic; cleanup always yields a manifold
 //! - `samples`: committed samples match their generator and have the topology they promise
+//! - `charts`: segmentation and cutting: disks everywhere, limits, constraints, vs xatlas
 //! - `cli`: command-line behaviour (JSON stability, config errors)
 
 mod bad_input;
+mod charts;
 mod cli;
 mod common;
 mod corpus;

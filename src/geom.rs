@@ -1,0 +1,57 @@
+//! Small vector helpers on `[f64; 3]`, shared by every stage (no linear-algebra dependency for
+//! three-component arithmetic).
+
+/// a − b.
+#[inline]
+pub fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+/// a × b.
+#[inline]
+pub fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+/// a · b.
+#[inline]
+pub fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+/// |a|².
+#[inline]
+pub fn norm2(a: [f64; 3]) -> f64 {
+    dot(a, a)
+}
+
+/// |a|.
+#[inline]
+pub fn norm(a: [f64; 3]) -> f64 {
+    dot(a, a).sqrt()
+}
+
+/// |a − b|².
+#[inline]
+pub fn dist2(a: [f64; 3], b: [f64; 3]) -> f64 {
+    norm2(sub(a, b))
+}
+
+/// a / |a|, or `a` unchanged when it has no length.
+#[inline]
+pub fn normalize(a: [f64; 3]) -> [f64; 3] {
+    let l = norm(a);
+    if l > 0.0 { a.map(|c| c / l) } else { a }
+}
+
+/// acc += v · s.
+#[inline]
+pub fn add_scaled(acc: &mut [f64; 3], v: [f64; 3], s: f64) {
+    for (a, x) in acc.iter_mut().zip(v) {
+        *a += x * s;
+    }
+}

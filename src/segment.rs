@@ -1,0 +1,1049 @@
+//! Segmentation: the cleaned surface divided into charts that flatten well.
+//!
+//! Region growing over the face graph, after Lévy et al. (LSCM, 2002, §3) and Sander et al.
+//! ("Multi-chart geometry images", 2003), with xatlas's cost terms as a starting point:
+//!
+//! 1. **Seeds** are placed one per unassigned region at its deepest face (farthest from the
+//!    region's border, by breadth-first layers): a farthest-point sampling that costs one pass.
+//! 2. **Growth** is global best-first: every chart keeps candidates in one priority queue and the
+//!    cheapest face over all charts joins next. The cost adds normal deviation from the chart's
+//!    area-weighted mean normal (hard limit `max_angle`), loss of roundness (isoperimetric
+//!    ratio), and boundary growth (faces that close gaps are rewarded, which keeps seams short).
+//!    Costs are recomputed lazily when a popped candidate's chart has changed.
+//! 3. **Lloyd iterations** move each seed to its chart's most central, best-fitting face and
+//!    regrow from scratch, so charts stop depending on where the first seeds fell.
+//! 4. **Merging** joins neighbours whose union still fits the normal cone, longest shared border
+//!    first: fewer charts and less seam.
+//! 5. **Limits**: charts whose stretch estimate exceeds `max_stretch` are split (see
+//!    [`split_chart`]), then charts are merged down to `max_charts`.
+//!
+//! Constraint edges (split-normal "hard" edges, creases, material borders, existing UV seams,
+//! each when configured) are never crossed: a face cannot join a chart it touches across one,
+//! and two charts sharing one never merge.
+
+use std::cmp::Ordering;
+use std::collections::BinaryHeap;
+
+use serde::{Deserialize, Serialize};
+
+use crate::geom::{add_scaled, cross, dot, norm, norm2, sub};
+use crate::mesh::Mesh;
+use crate::mesh::clean::Surface;
+use crate::mesh::topology::{NONE, Topology, endpoints};
+
+/// `[segment]` settings.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SegmentConfig {
+    /// Largest angle (degrees) between a face normal and its chart's mean normal.
+    pub max_angle: f64,
+    /// Weight of the normal-deviation cost term.
+    pub normal_weight: f64,
+    /// Weight of the roundness (compactness) cost term.
+    pub roundness_weight: f64,
+    /// Weight of the boundary-length cost term.
+    pub seam_weight: f64,
+    /// A chart stops growing when its cheapest candidate costs more than this.
+    pub max_cost: f64,
+    /// Re-seed-and-regrow rounds after the first growth.
+    pub lloyd_iterations: u32,
+    /// Merge neighbouring charts whose union still fits the normal cone.
+    pub merge: bool,
+    /// Put seams on hard edges: edges where the input's vertex normals are split.
+    pub hard_edges: bool,
+    /// Also put seams on edges whose dihedral angle exceeds this (degrees); 0 turns it off.
+    pub crease_angle: f64,
+    /// Never let a chart span two materials.
+    pub material_seams: bool,
+    /// Keep the input's existing UV seams (UV set 0) as chart borders.
+    pub keep_uv_seams: bool,
+    /// At most this many charts (0: no limit). Wins over `max_stretch` when both bind.
+    pub max_charts: u32,
+    /// Split charts whose estimated Sander L2 stretch exceeds this (0: no limit). The estimate
+    /// is the chart's projection onto its mean plane, an upper bound for a good flattening.
+    pub max_stretch: f64,
+}
+
+impl Default for SegmentConfig {
+    fn default() -> Self {
+        SegmentConfig {
+            max_angle: 80.0,
+            normal_weight: 1.0,
+            roundness_weight: 0.2,
+            seam_weight: 0.5,
+            max_cost: 1.0,
+            lloyd_iterations: 2,
+            merge: true,
+            hard_edges: true,
+            crease_angle: 0.0,
+            material_seams: true,
+            keep_uv_seams: false,
+            max_charts: 0,
+            max_stretch: 0.0,
+        }
+    }
+}
+
+/// The segmentation: a chart id per surface face.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Charts {
+    /// Chart per surface face, `0..count`, numbered by first face.
+    pub face_chart: Vec<u32>,
+    /// Number of charts.
+    pub count: u32,
+}
+
+/// Per-face geometry shared by growth, merging, splitting and the reports.
+pub struct FaceGeom {
+    /// Unit normal per surface face.
+    pub normal: Vec<[f64; 3]>,
+    /// Area per surface face.
+    pub area: Vec<f64>,
+    /// Centroid per surface face.
+    pub centroid: Vec<[f64; 3]>,
+    /// Length per half-edge.
+    pub edge_len: Vec<f64>,
+    /// Half-edges that charts may not cross.
+    pub constraint: Vec<bool>,
+}
+
+impl FaceGeom {
+    /// Computes face geometry and the constraint edges `cfg` asks for.
+    pub fn new(mesh: &Mesh, surface: &Surface, topo: &Topology, cfg: &SegmentConfig) -> Self {
+        let nf = surface.faces.len();
+        let mut normal = Vec::with_capacity(nf);
+        let mut area = Vec::with_capacity(nf);
+        let mut centroid = Vec::with_capacity(nf);
+        for f in &surface.faces {
+            let [a, b, c] = f.map(|v| surface.positions[v as usize]);
+            let n = cross(sub(b, a), sub(c, a));
+            let l = norm(n);
+            area.push(l / 2.0);
+            normal.push(if l > 0.0 {
+                n.map(|x| x / l)
+            } else {
+                [0.0, 0.0, 1.0]
+            });
+            centroid.push([0, 1, 2].map(|k| (a[k] + b[k] + c[k]) / 3.0));
+        }
+        let edge_len: Vec<f64> = (0..nf as u32 * 3)
+            .map(|h| {
+                let (a, b) = endpoints(&surface.faces, h);
+                norm(sub(
+                    surface.positions[a as usize],
+                    surface.positions[b as usize],
+                ))
+            })
+            .collect();
+        let cos_crease = cfg.crease_angle.to_radians().cos();
+        let corner_input = |h: u32, at_start: bool| -> u32 {
+            let f = (h / 3) as usize;
+            let i = (h % 3) as usize;
+            let k = if at_start { i } else { (i + 1) % 3 };
+            mesh.faces[surface.face_source[f] as usize][k]
+        };
+        let constraint = (0..nf as u32 * 3)
+            .map(|h| {
+                let t = topo.twin[h as usize];
+                if t == NONE {
+                    return false;
+                }
+                let (f, g) = ((h / 3) as usize, (t / 3) as usize);
+                let (sf, sg) = (
+                    surface.face_source[f] as usize,
+                    surface.face_source[g] as usize,
+                );
+                if cfg.material_seams && mesh.face_material[sf] != mesh.face_material[sg] {
+                    return true;
+                }
+                if cfg.crease_angle > 0.0 && dot(normal[f], normal[g]) < cos_crease {
+                    return true;
+                }
+                // The same surface corner seen from both faces: h starts where t ends.
+                let pairs = [
+                    (corner_input(h, true), corner_input(t, false)),
+                    (corner_input(h, false), corner_input(t, true)),
+                ];
+                if cfg.hard_edges
+                    && let Some(n) = &mesh.normals
+                    && pairs.iter().any(|&(p, q)| {
+                        let (a, b) = (n[p as usize], n[q as usize]);
+                        let d = a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+                        // Below cos 1°: the exporter split the normal on purpose.
+                        (d as f64) < 0.99985
+                    })
+                {
+                    return true;
+                }
+                if cfg.keep_uv_seams
+                    && let Some(uv) = mesh.uv_sets.first()
+                    && pairs.iter().any(|&(p, q)| uv[p as usize] != uv[q as usize])
+                {
+                    return true;
+                }
+                false
+            })
+            .collect();
+        FaceGeom {
+            normal,
+            area,
+            centroid,
+            edge_len,
+            constraint,
+        }
+    }
+}
+
+impl FaceGeom {
+    /// Area-weighted sum of the faces' normals (its direction is their mean normal).
+    pub fn normal_sum(&self, faces: &[u32]) -> [f64; 3] {
+        let mut ns = [0.0; 3];
+        for &f in faces {
+            add_scaled(&mut ns, self.normal[f as usize], self.area[f as usize]);
+        }
+        ns
+    }
+}
+
+/// A chart under construction: running sums from which cost terms are computed.
+#[derive(Debug, Clone, Copy)]
+struct ChartState {
+    normal_sum: [f64; 3],
+    area: f64,
+    perimeter: f64,
+    seed: u32,
+}
+
+impl ChartState {
+    fn mean_normal(&self) -> [f64; 3] {
+        let l = norm(self.normal_sum);
+        if l > 0.0 {
+            self.normal_sum.map(|x| x / l)
+        } else {
+            [0.0, 0.0, 1.0]
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Candidate {
+    cost: f64,
+    face: u32,
+    chart: u32,
+}
+impl Eq for Candidate {}
+impl Ord for Candidate {
+    fn cmp(&self, o: &Self) -> Ordering {
+        // Min-heap on cost, ties broken by face then chart: a total, deterministic order.
+        o.cost
+            .total_cmp(&self.cost)
+            .then(o.face.cmp(&self.face))
+            .then(o.chart.cmp(&self.chart))
+    }
+}
+impl PartialOrd for Candidate {
+    fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
+        Some(self.cmp(o))
+    }
+}
+
+struct Grower<'a> {
+    geom: &'a FaceGeom,
+    twin: &'a [u32],
+    cfg: &'a SegmentConfig,
+    cos_max: f64,
+    face_chart: Vec<u32>,
+    charts: Vec<ChartState>,
+}
+
+impl Grower<'_> {
+    /// Cost of adding face `f` to chart `c`, or `None` when a hard limit forbids it.
+    fn cost(&self, f: u32, c: u32) -> Option<f64> {
+        let g = self.geom;
+        let st = &self.charts[c as usize];
+        let n = st.mean_normal();
+        let cos = dot(g.normal[f as usize], n);
+        if cos < self.cos_max {
+            return None;
+        }
+        let (mut l_in, mut l_out) = (0.0, 0.0);
+        for k in 0..3 {
+            let h = f * 3 + k;
+            let t = self.twin[h as usize];
+            let l = g.edge_len[h as usize];
+            if t != NONE && self.face_chart[(t / 3) as usize] == c {
+                if g.constraint[h as usize] {
+                    return None;
+                }
+                l_in += l;
+            } else {
+                l_out += l;
+            }
+        }
+        if l_in == 0.0 {
+            return None;
+        }
+        let normal_term = (1.0 - cos) / (1.0 - self.cos_max).max(1e-9);
+        let (a0, p0) = (st.area, st.perimeter);
+        let (a1, p1) = (a0 + g.area[f as usize], p0 + l_out - l_in);
+        let round = |p: f64, a: f64| {
+            if a > 0.0 {
+                p * p / (4.0 * std::f64::consts::PI * a)
+            } else {
+                1.0
+            }
+        };
+        let round_term = (1.0 - round(p0, a0) / round(p1, a1).max(1e-12)).max(0.0);
+        let seam_term = (l_out - l_in) / (l_out + l_in);
+        Some(
+            self.cfg.normal_weight * normal_term
+                + self.cfg.roundness_weight * round_term
+                + self.cfg.seam_weight * seam_term,
+        )
+    }
+
+    fn add(&mut self, f: u32, c: u32) {
+        let g = self.geom;
+        let mut l_in = 0.0;
+        let mut l_all = 0.0;
+        for k in 0..3 {
+            let h = (f * 3 + k) as usize;
+            l_all += g.edge_len[h];
+            let t = self.twin[h];
+            if t != NONE && self.face_chart[(t / 3) as usize] == c {
+                l_in += g.edge_len[h];
+            }
+        }
+        self.face_chart[f as usize] = c;
+        let st = &mut self.charts[c as usize];
+        let (n, a) = (g.normal[f as usize], g.area[f as usize]);
+        add_scaled(&mut st.normal_sum, n, a.max(1e-300));
+        st.area += a;
+        st.perimeter += l_all - 2.0 * l_in;
+    }
+
+    fn push_neighbours(&self, f: u32, heap: &mut BinaryHeap<Candidate>) {
+        let c = self.face_chart[f as usize];
+        for k in 0..3 {
+            let t = self.twin[(f * 3 + k) as usize];
+            if t == NONE {
+                continue;
+            }
+            let g = t / 3;
+            if self.face_chart[g as usize] == NONE
+                && let Some(cost) = self.cost(g, c)
+                && cost <= self.cfg.max_cost
+            {
+                heap.push(Candidate {
+                    cost,
+                    face: g,
+                    chart: c,
+                });
+            }
+        }
+    }
+
+    fn start_chart(&mut self, seed: u32) -> u32 {
+        let c = self.charts.len() as u32;
+        self.charts.push(ChartState {
+            normal_sum: [0.0; 3],
+            area: 0.0,
+            perimeter: 0.0,
+            seed,
+        });
+        self.add(seed, c);
+        c
+    }
+
+    /// Grows every chart from its seed until no candidate is cheap enough, then seeds the
+    /// leftover regions and repeats until every face belongs to a chart.
+    fn grow_all(&mut self, seeds: &[u32]) {
+        let nf = self.face_chart.len();
+        self.face_chart = vec![NONE; nf];
+        self.charts.clear();
+        let mut heap = BinaryHeap::new();
+        let mut pending: Vec<u32> = seeds.to_vec();
+        loop {
+            for &s in &pending {
+                if self.face_chart[s as usize] == NONE {
+                    self.start_chart(s);
+                    self.push_neighbours(s, &mut heap);
+                }
+            }
+            while let Some(cand) = heap.pop() {
+                if self.face_chart[cand.face as usize] != NONE {
+                    continue;
+                }
+                // The chart may have changed since this was pushed: re-price it.
+                match self.cost(cand.face, cand.chart) {
+                    Some(cost) if cost <= self.cfg.max_cost => {
+                        if cost > cand.cost + 1e-12 {
+                            heap.push(Candidate { cost, ..cand });
+                            continue;
+                        }
+                        self.add(cand.face, cand.chart);
+                        self.push_neighbours(cand.face, &mut heap);
+                    }
+                    _ => {}
+                }
+            }
+            pending = deepest_unassigned(&self.face_chart, self.twin);
+            if pending.is_empty() {
+                break;
+            }
+        }
+    }
+
+    /// A better seed per chart: the face nearest the chart's centroid among those whose normal
+    /// is close to the chart's mean normal.
+    fn reseed(&self) -> Vec<u32> {
+        let g = self.geom;
+        let nc = self.charts.len();
+        let mut centroid = vec![[0.0f64; 3]; nc];
+        for (f, &c) in self.face_chart.iter().enumerate() {
+            let a = g.area[f].max(1e-300);
+            add_scaled(&mut centroid[c as usize], g.centroid[f], a);
+        }
+        let mut best: Vec<(f64, u32)> = vec![(f64::INFINITY, NONE); nc];
+        for (f, &c) in self.face_chart.iter().enumerate() {
+            let st = &self.charts[c as usize];
+            let ctr = centroid[c as usize].map(|x| x / st.area.max(1e-300));
+            let d2 = norm2(sub(g.centroid[f], ctr)) / (st.area.max(1e-300) / std::f64::consts::PI);
+            let score = d2 + 4.0 * (1.0 - dot(g.normal[f], st.mean_normal()));
+            if score < best[c as usize].0 {
+                best[c as usize] = (score, f as u32);
+            }
+        }
+        best.iter()
+            .zip(&self.charts)
+            .map(|(&(_, f), st)| if f == NONE { st.seed } else { f })
+            .collect()
+    }
+}
+
+/// One seed per connected region of unassigned faces: the face reached last by a
+/// breadth-first sweep inward from the region's border (its deepest face), ties to the lowest
+/// index. Regions with no border (a whole untouched component) start from their lowest face.
+fn deepest_unassigned(face_chart: &[u32], twin: &[u32]) -> Vec<u32> {
+    let nf = face_chart.len();
+    let mut region = vec![NONE; nf];
+    let mut seeds = Vec::new();
+    let mut queue = std::collections::VecDeque::new();
+    for start in 0..nf as u32 {
+        if face_chart[start as usize] != NONE || region[start as usize] != NONE {
+            continue;
+        }
+        // Collect the region.
+        let rid = start;
+        let mut members = vec![start];
+        region[start as usize] = rid;
+        let mut i = 0;
+        while i < members.len() {
+            let f = members[i];
+            i += 1;
+            for k in 0..3 {
+                let t = twin[(f * 3 + k) as usize];
+                if t != NONE {
+                    let g = t / 3;
+                    if face_chart[g as usize] == NONE && region[g as usize] == NONE {
+                        region[g as usize] = rid;
+                        members.push(g);
+                    }
+                }
+            }
+        }
+        // Breadth-first from its border faces.
+        let mut depth = vec![u32::MAX; 0];
+        depth.resize(members.len(), u32::MAX);
+        let local: crate::hash::FastMap<u32, usize> =
+            members.iter().enumerate().map(|(i, &f)| (f, i)).collect();
+        queue.clear();
+        for (i, &f) in members.iter().enumerate() {
+            let border = (0..3).any(|k| {
+                let t = twin[(f * 3 + k) as usize];
+                t == NONE || face_chart[(t / 3) as usize] != NONE
+            });
+            if border {
+                depth[i] = 0;
+                queue.push_back(i);
+            }
+        }
+        if queue.is_empty() {
+            depth[0] = 0;
+            queue.push_back(0);
+        }
+        let mut last = queue[0];
+        while let Some(i) = queue.pop_front() {
+            last = i;
+            let f = members[i];
+            for k in 0..3 {
+                let t = twin[(f * 3 + k) as usize];
+                if t != NONE
+                    && let Some(&j) = local.get(&(t / 3))
+                    && depth[j] == u32::MAX
+                {
+                    depth[j] = depth[i] + 1;
+                    queue.push_back(j);
+                }
+            }
+        }
+        let max_depth = depth[last];
+        let deepest = members
+            .iter()
+            .zip(&depth)
+            .filter(|&(_, &d)| d == max_depth)
+            .map(|(&f, _)| f)
+            .min()
+            .unwrap_or(start);
+        seeds.push(deepest);
+    }
+    seeds
+}
+
+/// Segments the surface into charts (see the module docs).
+pub fn segment(mesh: &Mesh, surface: &Surface, topo: &Topology, cfg: &SegmentConfig) -> Charts {
+    let geom = FaceGeom::new(mesh, surface, topo, cfg);
+    segment_with(&geom, &topo.twin, cfg)
+}
+
+pub(crate) fn segment_with(geom: &FaceGeom, twin: &[u32], cfg: &SegmentConfig) -> Charts {
+    let nf = geom.area.len();
+    if nf == 0 {
+        return Charts {
+            face_chart: Vec::new(),
+            count: 0,
+        };
+    }
+    let mut g = Grower {
+        geom,
+        twin,
+        cfg,
+        cos_max: cfg.max_angle.clamp(1.0, 179.0).to_radians().cos(),
+        face_chart: vec![NONE; nf],
+        charts: Vec::new(),
+    };
+    g.grow_all(&[]);
+    for _ in 0..cfg.lloyd_iterations {
+        let seeds = g.reseed();
+        g.grow_all(&seeds);
+    }
+    let mut face_chart = g.face_chart;
+    if cfg.merge {
+        merge_charts(
+            geom,
+            twin,
+            &mut face_chart,
+            g.cos_max,
+            cfg.max_stretch,
+            0,
+            None,
+        );
+        // Slivers and lone faces at sharp features: absorbed by the neighbour they share the
+        // most border with, as long as no face of the union comes near perpendicular to it.
+        let total: f64 = geom.area.iter().sum();
+        merge_charts(
+            geom,
+            twin,
+            &mut face_chart,
+            SMALL_CHART_COS,
+            cfg.max_stretch,
+            0,
+            Some(SMALL_CHART_SHARE * total),
+        );
+        let all: Vec<u32> = (0..nf as u32).collect();
+        smooth_borders(geom, twin, &mut face_chart, g.cos_max, &all);
+    }
+    let mut charts = renumber(face_chart);
+    // Mean normals drift while charts grow and merge; a chart whose early faces ended up
+    // folded against its final mean normal is split until every chart lies over its plane.
+    split_while(geom, twin, &mut charts, |fs| folds_over(geom, fs));
+    if cfg.max_stretch > 0.0 {
+        split_while(geom, twin, &mut charts, |fs| {
+            projected_stretch(geom, fs) > cfg.max_stretch
+        });
+    }
+    if cfg.max_charts > 0 && charts.count > cfg.max_charts {
+        let mut fc = charts.face_chart;
+        merge_charts(
+            geom,
+            twin,
+            &mut fc,
+            -1.0,
+            0.0,
+            cfg.max_charts as usize,
+            None,
+        );
+        charts = renumber(fc);
+    }
+    charts
+}
+
+/// Charts below this share of the surface area count as slivers to absorb.
+const SMALL_CHART_SHARE: f64 = 0.002;
+/// A sliver may join a chart if every face of the union stays within 85° of its mean normal:
+/// beyond the growth cone, but never folded over, so the chart still projects without flips.
+const SMALL_CHART_COS: f64 = 0.087_155_742_747_658_17;
+
+/// Straightens chart borders: a face with two of its edges on one neighbouring chart's border
+/// (a tooth of a zig-zag) moves to that chart when it fits its normal cone and no constraint
+/// edge is in the way. Such a face touches its own chart along one edge only, so moving it
+/// never disconnects the chart; each move shortens the border. A few passes reach a fixed
+/// point.
+fn smooth_borders(
+    geom: &FaceGeom,
+    twin: &[u32],
+    face_chart: &mut [u32],
+    cos_max: f64,
+    candidates: &[u32],
+) {
+    let nc = face_chart
+        .iter()
+        .map(|&c| c as usize + 1)
+        .max()
+        .unwrap_or(0);
+    let mut normal_sum = vec![[0.0f64; 3]; nc];
+    let mut count = vec![0usize; nc];
+    for (f, &c) in face_chart.iter().enumerate() {
+        add_scaled(&mut normal_sum[c as usize], geom.normal[f], geom.area[f]);
+        count[c as usize] += 1;
+    }
+    for _pass in 0..8 {
+        let mut moved = false;
+        for &f in candidates {
+            let f = f as usize;
+            let own = face_chart[f];
+            if count[own as usize] <= 1 {
+                continue;
+            }
+            let mut other = NONE;
+            let mut n_other = 0;
+            let mut blocked = false;
+            for k in 0..3 {
+                let h = f * 3 + k;
+                let t = twin[h];
+                if t == NONE {
+                    continue;
+                }
+                let c = face_chart[(t / 3) as usize];
+                if c != own {
+                    if other == NONE || other == c {
+                        other = c;
+                        n_other += 1;
+                        blocked |= geom.constraint[h];
+                    } else {
+                        blocked = true;
+                    }
+                }
+            }
+            if other == NONE || n_other < 2 || blocked {
+                continue;
+            }
+            let n = normal_sum[other as usize];
+            let l = norm(n);
+            if l == 0.0 || dot(geom.normal[f], n) / l < cos_max {
+                continue;
+            }
+            face_chart[f] = other;
+            add_scaled(&mut normal_sum[own as usize], geom.normal[f], -geom.area[f]);
+            add_scaled(
+                &mut normal_sum[other as usize],
+                geom.normal[f],
+                geom.area[f],
+            );
+            count[own as usize] -= 1;
+            count[other as usize] += 1;
+            moved = true;
+        }
+        if !moved {
+            break;
+        }
+    }
+}
+
+/// Renumbers chart ids to `0..count` in order of first face.
+fn renumber(mut face_chart: Vec<u32>) -> Charts {
+    let mut map: crate::hash::FastMap<u32, u32> = crate::hash::FastMap::default();
+    for c in &mut face_chart {
+        let next = map.len() as u32;
+        *c = *map.entry(*c).or_insert(next);
+    }
+    Charts {
+        count: map.len() as u32,
+        face_chart,
+    }
+}
+
+/// Sander L2 stretch of projecting a face set onto the plane of its mean normal, each chart
+/// rescaled to its own area (as `atlas_eval.py`'s per-chart L2). A face at angle θ to the
+/// plane's normal maps with singular values 1 and cos θ, so the inverse map's stretch is
+/// (1 + sec²θ)/2 per face. Infinite if any face is perpendicular or turned away.
+pub fn projected_stretch(geom: &FaceGeom, faces: &[u32]) -> f64 {
+    let ns = geom.normal_sum(faces);
+    let l = norm(ns);
+    if l == 0.0 {
+        return f64::INFINITY;
+    }
+    let n = ns.map(|x| x / l);
+    let (mut a3, mut auv, mut acc) = (0.0, 0.0, 0.0);
+    for &f in faces {
+        let c = dot(geom.normal[f as usize], n);
+        if c <= 1e-6 {
+            return f64::INFINITY;
+        }
+        let a = geom.area[f as usize];
+        a3 += a;
+        auv += a * c;
+        acc += a * (1.0 + 1.0 / (c * c)) / 2.0;
+    }
+    if a3 <= 0.0 {
+        return 1.0;
+    }
+    ((auv / a3) * acc / a3).sqrt()
+}
+
+/// Greedy merging of adjacent charts, longest shared border (relative to the smaller
+/// perimeter) first. A merge needs every face of the union within the normal cone `cos_max`
+/// (pass −1 to ignore the cone), no constraint edge on the shared border, and, when
+/// `max_stretch > 0`, a projected stretch within it. With `small = Some(a)` only pairs where
+/// one chart has less area than `a` qualify (absorbing slivers and single faces left at sharp
+/// features). Stops early once `target` charts remain (0: merge while anything qualifies).
+fn merge_charts(
+    geom: &FaceGeom,
+    twin: &[u32],
+    face_chart: &mut [u32],
+    cos_max: f64,
+    max_stretch: f64,
+    target: usize,
+    small: Option<f64>,
+) {
+    let nc = face_chart
+        .iter()
+        .map(|&c| c as usize + 1)
+        .max()
+        .unwrap_or(0);
+    let mut members: Vec<Vec<u32>> = vec![Vec::new(); nc];
+    for (f, &c) in face_chart.iter().enumerate() {
+        members[c as usize].push(f as u32);
+    }
+    let mut area: Vec<f64> = members
+        .iter()
+        .map(|fs| fs.iter().map(|&f| geom.area[f as usize]).sum())
+        .collect();
+    let mut alive = nc;
+    let mut perimeter = vec![0.0f64; nc];
+    // Shared border per chart pair; `blocked` pairs share a constraint edge.
+    let mut shared: crate::hash::FastMap<(u32, u32), (f64, bool)> = crate::hash::FastMap::default();
+    for h in 0..twin.len() {
+        let c = face_chart[h / 3];
+        let t = twin[h];
+        if t == NONE || face_chart[(t / 3) as usize] != c {
+            perimeter[c as usize] += geom.edge_len[h];
+        }
+        if t != NONE && (h as u32) < t {
+            let d = face_chart[(t / 3) as usize];
+            if d != c {
+                let e = shared.entry((c.min(d), c.max(d))).or_insert((0.0, false));
+                e.0 += geom.edge_len[h];
+                e.1 |= geom.constraint[h];
+            }
+        }
+    }
+    let mut normal_sum: Vec<[f64; 3]> = members.iter().map(|fs| geom.normal_sum(fs)).collect();
+    let mut parent: Vec<u32> = (0..nc as u32).collect();
+    let find = |parent: &Vec<u32>, mut x: u32| {
+        while parent[x as usize] != x {
+            x = parent[x as usize];
+        }
+        x
+    };
+    let mut heap: BinaryHeap<(OrdF64, u32, u32)> = BinaryHeap::new();
+    let mut keys: Vec<((u32, u32), (f64, bool))> = shared.iter().map(|(k, v)| (*k, *v)).collect();
+    keys.sort_by_key(|e| e.0);
+    for ((a, b), (len, blocked)) in keys {
+        if !blocked {
+            let score = len / perimeter[a as usize].min(perimeter[b as usize]).max(1e-300);
+            heap.push((OrdF64(score), u32::MAX - a, u32::MAX - b));
+        }
+    }
+    // Entries go stale as charts merge: a popped pair is mapped to its current charts and
+    // re-scored; if the score moved it is pushed back instead of merged.
+    while alive > target {
+        let Some((OrdF64(score), ia, ib)) = heap.pop() else {
+            break;
+        };
+        let (ra, rb) = (find(&parent, u32::MAX - ia), find(&parent, u32::MAX - ib));
+        if ra == rb {
+            continue;
+        }
+        let (a, b) = (ra.min(rb), ra.max(rb));
+        let Some(&(len, blocked)) = shared.get(&(a, b)) else {
+            continue;
+        };
+        if blocked {
+            continue;
+        }
+        let s = len / perimeter[a as usize].min(perimeter[b as usize]).max(1e-300);
+        if (s - score).abs() > 1e-12 * s.abs().max(1.0) {
+            heap.push((OrdF64(s), u32::MAX - a, u32::MAX - b));
+            continue;
+        }
+        if small.is_some_and(|lim| area[a as usize].min(area[b as usize]) >= lim) {
+            continue;
+        }
+        let mut ns = normal_sum[a as usize];
+        for k in 0..3 {
+            ns[k] += normal_sum[b as usize][k];
+        }
+        let l = norm(ns);
+        if cos_max > -1.0 {
+            if l == 0.0 {
+                continue;
+            }
+            let n = ns.map(|x| x / l);
+            let ok = members[a as usize]
+                .iter()
+                .chain(&members[b as usize])
+                .all(|&f| dot(geom.normal[f as usize], n) >= cos_max);
+            if !ok {
+                continue;
+            }
+        }
+        if max_stretch > 0.0 {
+            let union: Vec<u32> = members[a as usize]
+                .iter()
+                .chain(&members[b as usize])
+                .copied()
+                .collect();
+            if projected_stretch(geom, &union) > max_stretch {
+                continue;
+            }
+        }
+        // Merge b into a.
+        let moved = std::mem::take(&mut members[b as usize]);
+        for &f in &moved {
+            face_chart[f as usize] = a;
+        }
+        members[a as usize].extend(moved);
+        members[a as usize].sort_unstable();
+        normal_sum[a as usize] = ns;
+        area[a as usize] += area[b as usize];
+        perimeter[a as usize] += perimeter[b as usize] - 2.0 * len;
+        parent[b as usize] = a;
+        alive -= 1;
+        // Move b's borders to a.
+        let bkeys: Vec<(u32, u32)> = {
+            let mut v: Vec<(u32, u32)> = shared
+                .keys()
+                .filter(|&&(x, y)| x == b || y == b)
+                .copied()
+                .collect();
+            v.sort_unstable();
+            v
+        };
+        for key in bkeys {
+            let Some(val) = shared.remove(&key) else {
+                continue;
+            };
+            let other = if key.0 == b { key.1 } else { key.0 };
+            if other == a {
+                continue;
+            }
+            let nk = (a.min(other), a.max(other));
+            let e = shared.entry(nk).or_insert((0.0, false));
+            e.0 += val.0;
+            e.1 |= val.1;
+            if !e.1 {
+                let s = e.0
+                    / perimeter[nk.0 as usize]
+                        .min(perimeter[nk.1 as usize])
+                        .max(1e-300);
+                heap.push((OrdF64(s), u32::MAX - nk.0, u32::MAX - nk.1));
+            }
+        }
+        // a's other borders changed score (its perimeter changed): re-push them.
+        let akeys: Vec<(u32, u32)> = {
+            let mut v: Vec<(u32, u32)> = shared
+                .keys()
+                .filter(|&&(x, y)| x == a || y == a)
+                .copied()
+                .collect();
+            v.sort_unstable();
+            v
+        };
+        for nk in akeys {
+            let e = shared[&nk];
+            if !e.1 {
+                let s = e.0
+                    / perimeter[nk.0 as usize]
+                        .min(perimeter[nk.1 as usize])
+                        .max(1e-300);
+                heap.push((OrdF64(s), u32::MAX - nk.0, u32::MAX - nk.1));
+            }
+        }
+        shared.remove(&(a, b));
+    }
+    // When a target must be reached, constraint borders and separate components may still
+    // block it; nothing more can merge without crossing a constraint.
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct OrdF64(f64);
+impl Eq for OrdF64 {}
+impl Ord for OrdF64 {
+    fn cmp(&self, o: &Self) -> Ordering {
+        self.0.total_cmp(&o.0)
+    }
+}
+impl PartialOrd for OrdF64 {
+    fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
+        Some(self.cmp(o))
+    }
+}
+
+/// Splits every chart for which `too_bad` holds, recursively; single faces are never split
+/// (they project isometrically, so both uses below end).
+fn split_while(
+    geom: &FaceGeom,
+    twin: &[u32],
+    charts: &mut Charts,
+    too_bad: impl Fn(&[u32]) -> bool,
+) {
+    let mut members: Vec<Vec<u32>> = vec![Vec::new(); charts.count as usize];
+    for (f, &c) in charts.face_chart.iter().enumerate() {
+        members[c as usize].push(f as u32);
+    }
+    let mut c = 0;
+    while c < members.len() {
+        if members[c].len() > 1 && too_bad(&members[c]) {
+            let new_id = split_faces(geom, twin, charts, &members[c]) as usize;
+            let (keep, moved): (Vec<u32>, Vec<u32>) = members[c]
+                .iter()
+                .partition(|&&f| charts.face_chart[f as usize] == c as u32);
+            members[c] = keep;
+            members.push(moved);
+            debug_assert_eq!(members.len(), new_id + 1);
+            // Re-check the same chart: it kept one half.
+            continue;
+        }
+        c += 1;
+    }
+}
+
+/// True when some face of the set is within 5° of perpendicular to the set's mean normal (or
+/// beyond): such a chart folds over itself and cannot be projected without flips.
+fn folds_over(geom: &FaceGeom, faces: &[u32]) -> bool {
+    let ns = geom.normal_sum(faces);
+    let l = norm(ns);
+    l == 0.0
+        || faces
+            .iter()
+            .any(|&f| dot(geom.normal[f as usize], ns) / l < SMALL_CHART_COS)
+}
+
+/// Splits chart `chart` into two along a short cut and returns the new chart's id.
+///
+/// The two faces farthest apart (two sweeps of Dijkstra over face centroids) seed a two-source
+/// Dijkstra; each face goes to the nearer seed. The border between the two halves crosses the
+/// chart's long axis, so it is about as short as a cut can be, and both halves are connected.
+/// The validate/repair stage calls this for charts that flatten badly.
+pub fn split_chart(
+    mesh: &Mesh,
+    surface: &Surface,
+    topo: &Topology,
+    cfg: &SegmentConfig,
+    charts: &mut Charts,
+    chart: u32,
+) -> Option<u32> {
+    let geom = FaceGeom::new(mesh, surface, topo, cfg);
+    let faces: Vec<u32> = (0..charts.face_chart.len() as u32)
+        .filter(|&f| charts.face_chart[f as usize] == chart)
+        .collect();
+    if faces.len() < 2 {
+        return None;
+    }
+    Some(split_faces(&geom, &topo.twin, charts, &faces))
+}
+
+fn split_faces(geom: &FaceGeom, twin: &[u32], charts: &mut Charts, faces: &[u32]) -> u32 {
+    let local: crate::hash::FastMap<u32, u32> = faces
+        .iter()
+        .enumerate()
+        .map(|(i, &f)| (f, i as u32))
+        .collect();
+    let dijkstra = |sources: &[u32]| -> (Vec<f64>, Vec<u32>) {
+        let mut dist = vec![f64::INFINITY; faces.len()];
+        let mut owner = vec![NONE; faces.len()];
+        let mut heap = BinaryHeap::new();
+        for (k, &s) in sources.iter().enumerate() {
+            dist[s as usize] = 0.0;
+            owner[s as usize] = k as u32;
+            heap.push((OrdF64(-0.0), u32::MAX - s));
+        }
+        while let Some((OrdF64(nd), is)) = heap.pop() {
+            let i = u32::MAX - is;
+            let d = -nd;
+            if d > dist[i as usize] {
+                continue;
+            }
+            let f = faces[i as usize];
+            for k in 0..3 {
+                let t = twin[(f * 3 + k) as usize];
+                if t == NONE {
+                    continue;
+                }
+                if let Some(&j) = local.get(&(t / 3)) {
+                    let w = norm(sub(
+                        geom.centroid[f as usize],
+                        geom.centroid[(t / 3) as usize],
+                    ));
+                    let nd = d + w;
+                    if nd < dist[j as usize] {
+                        dist[j as usize] = nd;
+                        owner[j as usize] = owner[i as usize];
+                        heap.push((OrdF64(-nd), u32::MAX - j));
+                    }
+                }
+            }
+        }
+        (dist, owner)
+    };
+    let far = |dist: &[f64]| {
+        (0..dist.len() as u32)
+            .filter(|&i| dist[i as usize].is_finite())
+            .max_by(|&a, &b| {
+                dist[a as usize]
+                    .total_cmp(&dist[b as usize])
+                    .then(b.cmp(&a))
+            })
+            .unwrap_or(0)
+    };
+    let (d0, _) = dijkstra(&[0]);
+    let a = far(&d0);
+    let (d1, _) = dijkstra(&[a]);
+    let b = far(&d1);
+    let (_, owner) = dijkstra(&[a, b]);
+    let new_id = charts.count;
+    charts.count += 1;
+    for (i, &f) in faces.iter().enumerate() {
+        // Faces unreachable from either seed (a disconnected chart) also move, so the split
+        // always separates.
+        if owner[i] != 0 {
+            charts.face_chart[f as usize] = new_id;
+        }
+    }
+    // The Voronoi border zig-zags across triangle rows; straighten it.
+    smooth_borders(geom, twin, &mut charts.face_chart, -1.0, faces);
+    new_id
+}
+
+/// Half-edges of seam edges between charts (one per undirected edge, the smaller id).
+pub fn chart_borders(twin: &[u32], charts: &Charts) -> Vec<u32> {
+    (0..twin.len() as u32)
+        .filter(|&h| {
+            let t = twin[h as usize];
+            t != NONE
+                && h < t
+                && charts.face_chart[(h / 3) as usize] != charts.face_chart[(t / 3) as usize]
+        })
+        .collect()
+}
