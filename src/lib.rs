@@ -20,5 +20,8 @@ pub mod fsutil;
 pub mod geom;
 pub mod hash;
 pub mod mesh;
+pub mod metrics;
+pub mod param;
 pub mod report;
 pub mod segment;
+pub mod validate;

@@ -964,7 +964,8 @@ pub fn split_chart(
     Some(split_faces(&geom, &topo.twin, charts, &faces))
 }
 
-fn split_faces(geom: &FaceGeom, twin: &[u32], charts: &mut Charts, faces: &[u32]) -> u32 {
+/// Splits the chart made of `faces` in two (see [`split_chart`]); returns the new chart id.
+pub fn split_faces(geom: &FaceGeom, twin: &[u32], charts: &mut Charts, faces: &[u32]) -> u32 {
     let local: crate::hash::FastMap<u32, u32> = faces
         .iter()
         .enumerate()

@@ -13,6 +13,7 @@ mod charts;
 mod cli;
 mod common;
 mod corpus;
+mod flatten;
 mod fuzz;
 mod roundtrip;
 mod samples;

@@ -1,0 +1,199 @@
+//! Distortion metrics of a parameterisation, defined exactly as the independent checker
+//! `../shared/tools/atlas_eval.py` defines them (and tested to agree with it):
+//!
+//! - Sander et al. 2001 texture stretch: L2 and L∞ after one global scale that makes total UV
+//!   area equal total 3D area; and L2 with each chart scaled to its own area.
+//! - Conformal distortion σ1/σ2 (area-weighted mean, max).
+//! - Singular-value area and angle terms L²_A, L∞_A, L²_B, L∞_B.
+//! - The seed paper's own eq. (14)–(17): deviations of relative face areas and of corner
+//!   angles / 2π between the mesh and its parameterisation.
+//!
+//! Faces with (near) zero area in 3D or UV are left out of the distortion sums, as there.
+
+use serde::Serialize;
+
+use crate::geom::{cross, norm, sub};
+
+/// All distortion measures of one atlas. `None` when no face has area in both spaces.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct Distortion {
+    /// Faces whose UV orientation is opposite to their chart's majority.
+    pub flipped_faces: usize,
+    /// Faces with UV area ≤ 1e-12 of their chart's.
+    pub degenerate_uv_faces: usize,
+    /// Sander L2 stretch, global normalisation (1 is isometric up to scale).
+    pub stretch_l2: Option<f64>,
+    /// Sander L∞ stretch, global normalisation.
+    pub stretch_linf: Option<f64>,
+    /// Sander L2 with each chart normalised to its own area.
+    pub stretch_l2_per_chart: Option<f64>,
+    /// Area-weighted mean of σ1/σ2.
+    pub conformal_mean: Option<f64>,
+    /// Max σ1/σ2.
+    pub conformal_max: Option<f64>,
+    /// L²_A of the area term (s1 s2 + 1/(s1 s2))/2 − 1.
+    pub area_l2: Option<f64>,
+    /// L∞_A.
+    pub area_linf: Option<f64>,
+    /// L²_B of the angle term (s1/s2 + s2/s1)/2 − 1.
+    pub angle_l2: Option<f64>,
+    /// L∞_B.
+    pub angle_linf: Option<f64>,
+    /// Seed paper eq. (14).
+    pub seed_l2_area: Option<f64>,
+    /// Seed paper eq. (15).
+    pub seed_linf_area: Option<f64>,
+    /// Seed paper eq. (16).
+    pub seed_l2_angle: Option<f64>,
+    /// Seed paper eq. (17).
+    pub seed_linf_angle: Option<f64>,
+}
+
+fn corner_angles3(t: &[[f64; 3]; 3]) -> [f64; 3] {
+    [0, 1, 2].map(|i| {
+        let u = sub(t[(i + 1) % 3], t[i]);
+        let v = sub(t[(i + 2) % 3], t[i]);
+        norm(cross(u, v)).atan2(u[0] * v[0] + u[1] * v[1] + u[2] * v[2])
+    })
+}
+
+fn corner_angles2(t: &[[f64; 2]; 3]) -> [f64; 3] {
+    [0, 1, 2].map(|i| {
+        let u = [t[(i + 1) % 3][0] - t[i][0], t[(i + 1) % 3][1] - t[i][1]];
+        let v = [t[(i + 2) % 3][0] - t[i][0], t[(i + 2) % 3][1] - t[i][1]];
+        (u[0] * v[1] - u[1] * v[0])
+            .abs()
+            .atan2(u[0] * v[0] + u[1] * v[1])
+    })
+}
+
+/// Measures the map from 3D triangles `xyz` to UV triangles `uv`, `chart` per face.
+pub fn distortion(xyz: &[[[f64; 3]; 3]], uv: &[[[f64; 2]; 3]], chart: &[u32]) -> Distortion {
+    let nf = xyz.len();
+    let nc = chart.iter().map(|&c| c as usize + 1).max().unwrap_or(0);
+    let a3: Vec<f64> = xyz
+        .iter()
+        .map(|t| 0.5 * norm(cross(sub(t[1], t[0]), sub(t[2], t[0]))))
+        .collect();
+    let auv: Vec<f64> = uv
+        .iter()
+        .map(|t| {
+            let (d1, d2) = (
+                [t[1][0] - t[0][0], t[1][1] - t[0][1]],
+                [t[2][0] - t[0][0], t[2][1] - t[0][1]],
+            );
+            0.5 * (d1[0] * d2[1] - d1[1] * d2[0])
+        })
+        .collect();
+    let mut chart_auv = vec![0.0; nc];
+    let mut chart_signed = vec![0.0; nc];
+    for f in 0..nf {
+        chart_auv[chart[f] as usize] += auv[f].abs();
+        chart_signed[chart[f] as usize] += auv[f];
+    }
+    let mean_a3 = if nf > 0 {
+        a3.iter().sum::<f64>() / nf as f64
+    } else {
+        0.0
+    };
+    let mut out = Distortion::default();
+    let mut good = vec![false; nf];
+    for f in 0..nf {
+        let c = chart[f] as usize;
+        let degen_uv = auv[f].abs() <= 1e-12 * chart_auv[c];
+        let degen_3d = a3[f] <= 1e-12 * mean_a3;
+        let major = if chart_signed[c] < 0.0 { -1.0 } else { 1.0 };
+        if degen_uv {
+            out.degenerate_uv_faces += 1;
+        } else if auv[f].signum() != major {
+            out.flipped_faces += 1;
+        }
+        good[f] = !degen_uv && !degen_3d;
+    }
+    let idx: Vec<usize> = (0..nf).filter(|&f| good[f]).collect();
+    if idx.is_empty() {
+        return out;
+    }
+    // Γ (largest singular value of UV → 3D) per good face.
+    let mut gam_big = Vec::with_capacity(idx.len());
+    let mut gam_small = Vec::with_capacity(idx.len());
+    for &f in &idx {
+        let (x, t) = (&xyz[f], &uv[f]);
+        let (e1, e2) = (sub(x[1], x[0]), sub(x[2], x[0]));
+        let (d1, d2) = (
+            [t[1][0] - t[0][0], t[1][1] - t[0][1]],
+            [t[2][0] - t[0][0], t[2][1] - t[0][1]],
+        );
+        let inv = 1.0 / (d1[0] * d2[1] - d1[1] * d2[0]);
+        let ss = [0, 1, 2].map(|k| (e1[k] * d2[1] - e2[k] * d1[1]) * inv);
+        let st = [0, 1, 2].map(|k| (e2[k] * d1[0] - e1[k] * d2[0]) * inv);
+        let a: f64 = ss.iter().map(|v| v * v).sum();
+        let b: f64 = ss.iter().zip(&st).map(|(p, q)| p * q).sum();
+        let c: f64 = st.iter().map(|v| v * v).sum();
+        let g2 = 0.5 * ((a + c) + ((a - c).powi(2) + 4.0 * b * b).sqrt());
+        let g = g2.sqrt();
+        gam_big.push(g);
+        gam_small.push((a3[f] / auv[f].abs()) / g);
+    }
+    let w: Vec<f64> = idx.iter().map(|&f| a3[f]).collect();
+    let ag: Vec<f64> = idx.iter().map(|&f| auv[f].abs()).collect();
+    let wsum: f64 = w.iter().sum();
+    let agsum: f64 = ag.iter().sum();
+    let k = (agsum / wsum).sqrt();
+    let mut l2 = 0.0;
+    let mut linf: f64 = 0.0;
+    let mut conf_mean = 0.0;
+    let mut conf_max: f64 = 0.0;
+    let (mut at2, mut atmax, mut bt2, mut btmax) = (0.0, f64::NEG_INFINITY, 0.0, f64::NEG_INFINITY);
+    let mut ca = vec![0.0; nc];
+    let mut c3 = vec![0.0; nc];
+    for (i, &f) in idx.iter().enumerate() {
+        ca[chart[f] as usize] += ag[i];
+        c3[chart[f] as usize] += w[i];
+    }
+    let mut l2c = 0.0;
+    let (mut seed_a2, mut seed_amax) = (0.0, 0.0f64);
+    let (mut seed_b2, mut seed_bmax) = (0.0, 0.0f64);
+    for (i, &f) in idx.iter().enumerate() {
+        let (g, s) = (gam_big[i], gam_small[i]);
+        let l2t = ((g * g + s * s) / 2.0).sqrt() * k;
+        l2 += l2t * l2t * w[i];
+        linf = linf.max(g * k);
+        let cidx = chart[f] as usize;
+        l2c += ((g * g + s * s) / 2.0) * (ca[cidx] / c3[cidx]) * w[i];
+        let conf = g / s;
+        conf_mean += conf * w[i];
+        conf_max = conf_max.max(conf);
+        let (s1, s2) = (1.0 / (s * k), 1.0 / (g * k));
+        let det = s1 * s2;
+        let at = 0.5 * (det + 1.0 / det) - 1.0;
+        let bt = 0.5 * (s1 / s2 + s2 / s1) - 1.0;
+        at2 += at * at * w[i];
+        atmax = atmax.max(at);
+        bt2 += bt * bt * w[i];
+        btmax = btmax.max(bt);
+        let rel = w[i] / wsum - ag[i] / agsum;
+        seed_a2 += rel * rel;
+        seed_amax = seed_amax.max(rel.abs());
+        let (t3, t2) = (corner_angles3(&xyz[f]), corner_angles2(&uv[f]));
+        let d: f64 = (0..3)
+            .map(|j| ((t3[j] - t2[j]) / std::f64::consts::TAU).powi(2))
+            .sum();
+        seed_b2 += d;
+        seed_bmax = seed_bmax.max(d);
+    }
+    out.stretch_l2 = Some((l2 / wsum).sqrt());
+    out.stretch_linf = Some(linf);
+    out.stretch_l2_per_chart = Some((l2c / wsum).sqrt());
+    out.conformal_mean = Some(conf_mean / wsum);
+    out.conformal_max = Some(conf_max);
+    out.area_l2 = Some((at2 / wsum).sqrt());
+    out.area_linf = Some(atmax);
+    out.angle_l2 = Some((bt2 / wsum).sqrt());
+    out.angle_linf = Some(btmax);
+    out.seed_l2_area = Some(seed_a2.sqrt());
+    out.seed_linf_area = Some(seed_amax);
+    out.seed_l2_angle = Some(seed_b2.sqrt());
+    out.seed_linf_angle = Some(seed_bmax);
+    out
+}

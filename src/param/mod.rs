@@ -1,0 +1,411 @@
+//! Flattening: every chart of the cut surface gets UVs, guaranteed flip-free and with a simple
+//! boundary, or the chart is reported by id.
+//!
+//! Each chart is flattened with [`lscm`]; [`crate::validate`] checks the result. A chart that
+//! flips or whose boundary crosses itself is split in two along a short cut
+//! ([`crate::segment::split_chart`]) and its halves are flattened again, up to
+//! [`MAX_SPLIT_DEPTH`] times; a piece still invalid then gets the [`convex`] mean-value map,
+//! which is bijective by construction. Repair therefore adds at most a few charts per bad
+//! chart, never the slivers a triangle-by-triangle fallback makes.
+//!
+//! Charts are independent and flattened in parallel (rayon); results are collected in chart
+//! order, so the output does not depend on the thread count.
+
+pub mod convex;
+pub mod lscm;
+
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::cut::{self, ChartMesh, Cut, CutError};
+use crate::mesh::Mesh;
+use crate::mesh::clean::Surface;
+use crate::mesh::topology::{Topology, endpoints};
+use crate::segment::{self, Charts, SegmentConfig};
+use crate::validate::{self, ChartCheck};
+
+/// How many times a chart may be halved before the convex fallback takes over.
+pub const MAX_SPLIT_DEPTH: u32 = 4;
+
+/// Why a chart could not be flattened.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum ParamError {
+    /// The chart's geometry makes the system singular.
+    #[error("degenerate chart: {0}")]
+    Degenerate(&'static str),
+    /// The sparse solve failed.
+    #[error("solver failed: {0}")]
+    Solve(&'static str),
+    /// Cutting failed.
+    #[error(transparent)]
+    Cut(#[from] CutError),
+    /// Even the fallback left the chart invalid: reported rather than emitted.
+    #[error("chart {chart} is still invalid after repair: {check:?}")]
+    Invalid {
+        /// The chart (final numbering).
+        chart: u32,
+        /// What is wrong.
+        check: ChartCheck,
+    },
+}
+
+/// Which map a chart ended up with.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Method {
+    /// Least-squares conformal map.
+    Lscm,
+    /// Mean-value convex-combination map (the bijective fallback).
+    MeanValue,
+}
+
+/// The flattened atlas before packing.
+#[derive(Debug, Clone)]
+pub struct Flattened {
+    /// The final charts (after repair splits).
+    pub charts: Charts,
+    /// Their disk meshes and seams.
+    pub cut: Cut,
+    /// UV per chart-local vertex, each chart scaled so its UV area equals its 3D area and
+    /// moved to start at the origin.
+    pub uv: Vec<Vec<[f64; 2]>>,
+    /// Map used per chart.
+    pub method: Vec<Method>,
+    /// Validation per chart (all valid).
+    pub checks: Vec<ChartCheck>,
+    /// Charts of the segmentation that needed repair.
+    pub repaired_charts: usize,
+    /// Charts that repair added.
+    pub added_charts: usize,
+}
+
+/// The boundary loop of a disk chart as vertex ids, in order.
+pub fn boundary_loop(chart: &ChartMesh) -> Vec<u32> {
+    match Topology::build(&chart.faces, chart.vertex_surface.len()) {
+        Ok(t) if t.boundary_loop_count() > 0 => t
+            .boundary_loop(0)
+            .iter()
+            .map(|&h| endpoints(&chart.faces, h).0)
+            .collect(),
+        _ => Vec::new(),
+    }
+}
+
+/// A chart's vertex positions.
+pub fn chart_positions(surface: &Surface, chart: &ChartMesh) -> Vec<[f64; 3]> {
+    chart
+        .vertex_surface
+        .iter()
+        .map(|&v| surface.positions[v as usize])
+        .collect()
+}
+
+struct Attempt {
+    uv: Vec<[f64; 2]>,
+    check: ChartCheck,
+}
+
+fn attempt(surface: &Surface, chart: &ChartMesh, method: Method) -> Option<Attempt> {
+    let pos = chart_positions(surface, chart);
+    let boundary = boundary_loop(chart);
+    let uv = match method {
+        Method::Lscm => lscm::lscm(&pos, &chart.faces, &boundary),
+        Method::MeanValue => convex::mean_value(&pos, &chart.faces, &boundary),
+    }
+    .ok()?;
+    let check = validate::check_chart(&chart.faces, &uv, &boundary);
+    Some(Attempt { uv, check })
+}
+
+/// Flattens every chart (see the module docs).
+pub fn flatten(
+    mesh: &Mesh,
+    surface: &Surface,
+    topo: &Topology,
+    charts: &Charts,
+    seg_cfg: &SegmentConfig,
+) -> Result<Flattened, ParamError> {
+    let geom = segment::FaceGeom::new(mesh, surface, topo, seg_cfg);
+    let initial = cut::connected_charts(&topo.twin, charts);
+    let initial_count = initial.count as usize;
+    let mut labels = initial.clone();
+    let mut depth = vec![0u32; surface.faces.len()];
+    let mut repaired_initial = vec![false; initial_count];
+    loop {
+        let c = cut::cut(surface, topo, &labels)?;
+        labels = cut::connected_charts(&topo.twin, &labels);
+        let results: Vec<Option<Attempt>> = c
+            .charts
+            .par_iter()
+            .map(|ch| attempt(surface, ch, Method::Lscm).filter(|a| a.check.is_valid()))
+            .collect();
+        let mut split_any = false;
+        for (ci, r) in results.iter().enumerate() {
+            if r.is_some() {
+                continue;
+            }
+            let ch = &c.charts[ci];
+            for &f in &ch.face_surface {
+                repaired_initial[initial.face_chart[f as usize] as usize] = true;
+            }
+            let d = ch
+                .face_surface
+                .iter()
+                .map(|&f| depth[f as usize])
+                .max()
+                .unwrap_or(0);
+            if d < MAX_SPLIT_DEPTH && ch.face_surface.len() > 1 {
+                segment::split_faces(&geom, &topo.twin, &mut labels, &ch.face_surface);
+                for &f in &ch.face_surface {
+                    depth[f as usize] = d + 1;
+                }
+                split_any = true;
+            }
+        }
+        if split_any {
+            continue;
+        }
+        // No more splits: the remaining bad charts take the convex fallback.
+        let mut uv = Vec::with_capacity(c.charts.len());
+        let mut method = Vec::with_capacity(c.charts.len());
+        let mut checks = Vec::with_capacity(c.charts.len());
+        let fallbacks: Vec<Option<Attempt>> = c
+            .charts
+            .par_iter()
+            .zip(&results)
+            .map(|(ch, r)| {
+                if r.is_none() {
+                    attempt(surface, ch, Method::MeanValue)
+                } else {
+                    None
+                }
+            })
+            .collect();
+        for (ci, (r, fb)) in results.into_iter().zip(fallbacks).enumerate() {
+            let (a, m) = match (r, fb) {
+                (Some(a), _) => (a, Method::Lscm),
+                (None, Some(a)) if a.check.is_valid() => (a, Method::MeanValue),
+                (None, fb) => {
+                    return Err(ParamError::Invalid {
+                        chart: ci as u32,
+                        check: fb.map(|a| a.check).unwrap_or_default(),
+                    });
+                }
+            };
+            let mut a = a;
+            normalise(surface, &c.charts[ci], &mut a.uv);
+            uv.push(a.uv);
+            method.push(m);
+            checks.push(a.check);
+        }
+        let added = c.charts.len().saturating_sub(initial_count);
+        return Ok(Flattened {
+            charts: labels,
+            cut: c,
+            uv,
+            method,
+            checks,
+            repaired_charts: repaired_initial.iter().filter(|&&r| r).count(),
+            added_charts: added,
+        });
+    }
+}
+
+/// Scales a chart's UVs so their area equals the chart's 3D area (uniform texel density across
+/// charts once packed) and moves its bounding box to the origin. Orientation is kept.
+fn normalise(surface: &Surface, chart: &ChartMesh, uv: &mut [[f64; 2]]) {
+    let pos = chart_positions(surface, chart);
+    let (mut a3, mut auv) = (0.0, 0.0);
+    for f in &chart.faces {
+        let p = f.map(|v| pos[v as usize]);
+        a3 += crate::geom::norm(crate::geom::cross(
+            crate::geom::sub(p[1], p[0]),
+            crate::geom::sub(p[2], p[0]),
+        )) / 2.0;
+        let t = f.map(|v| uv[v as usize]);
+        auv += ((t[1][0] - t[0][0]) * (t[2][1] - t[0][1])
+            - (t[1][1] - t[0][1]) * (t[2][0] - t[0][0]))
+            .abs()
+            / 2.0;
+    }
+    let k = if auv > 0.0 { (a3 / auv).sqrt() } else { 1.0 };
+    let (mut lo0, mut lo1) = (f64::INFINITY, f64::INFINITY);
+    for t in uv.iter() {
+        lo0 = lo0.min(t[0] * k);
+        lo1 = lo1.min(t[1] * k);
+    }
+    for t in uv.iter_mut() {
+        *t = [t[0] * k - lo0, t[1] * k - lo1];
+    }
+}
+
+/// The output mesh of a flattened surface, given each chart's placed UVs (`placed[c][v]` for
+/// chart `c`'s local vertex `v`): one output vertex per (input vertex, chart vertex) pair, so
+/// seams split vertices and every input attribute is carried along; faces in input order.
+///
+/// Faces cleanup set aside get UVs on a point of their host face's chart (corner 0 of the
+/// host), or the origin when they have no host; with `drop_set_aside` they are left out.
+pub fn output_mesh(
+    mesh: &Mesh,
+    surface: &Surface,
+    set_aside: &[crate::mesh::clean::SetAside],
+    flat: &Flattened,
+    placed: &[Vec<[f64; 2]>],
+    drop_set_aside: bool,
+) -> crate::mesh::OutputMesh {
+    const NONE: u32 = u32::MAX;
+    let mut surface_of_input = vec![NONE; mesh.faces.len()];
+    for (sf, &fi) in surface.face_source.iter().enumerate() {
+        surface_of_input[fi as usize] = sf as u32;
+    }
+    // Chart and local face per surface face.
+    let mut local_face = vec![(NONE, NONE); surface.faces.len()];
+    for (c, ch) in flat.cut.charts.iter().enumerate() {
+        for (lf, &sf) in ch.face_surface.iter().enumerate() {
+            local_face[sf as usize] = (c as u32, lf as u32);
+        }
+    }
+    let corner_uv = |fi: usize, k: usize| -> Option<[f64; 2]> {
+        let sf = surface_of_input[fi];
+        if sf == NONE {
+            return None;
+        }
+        let (c, lf) = local_face[sf as usize];
+        let lv = flat.cut.charts[c as usize].faces[lf as usize][k];
+        Some(placed[c as usize][lv as usize])
+    };
+    let host_of: crate::hash::FastMap<u32, Option<u32>> =
+        set_aside.iter().map(|s| (s.face, s.host)).collect();
+    let mut ids: crate::hash::FastMap<(u32, u32, u32), u32> = crate::hash::FastMap::default();
+    let mut out = crate::mesh::OutputMesh {
+        vertex_source: Vec::new(),
+        faces: Vec::with_capacity(mesh.faces.len()),
+        face_source: Vec::with_capacity(mesh.faces.len()),
+        uv: Some(Vec::new()),
+    };
+    let mut vertex =
+        |out: &mut crate::mesh::OutputMesh, key: (u32, u32, u32), src: u32, uv: [f64; 2]| {
+            *ids.entry(key).or_insert_with(|| {
+                out.vertex_source.push(src);
+                if let Some(u) = out.uv.as_mut() {
+                    u.push([uv[0] as f32, uv[1] as f32]);
+                }
+                (out.vertex_source.len() - 1) as u32
+            })
+        };
+    for (fi, (&sf, &tri)) in surface_of_input.iter().zip(&mesh.faces).enumerate() {
+        let mut face = [0u32; 3];
+        if sf != NONE {
+            let (c, lf) = local_face[sf as usize];
+            for k in 0..3 {
+                let lv = flat.cut.charts[c as usize].faces[lf as usize][k];
+                let uv = placed[c as usize][lv as usize];
+                face[k] = vertex(&mut out, (tri[k], c, lv), tri[k], uv);
+            }
+        } else {
+            if drop_set_aside {
+                continue;
+            }
+            let host = host_of.get(&(fi as u32)).copied().flatten();
+            let uv = host
+                .and_then(|h| corner_uv(h as usize, 0))
+                .unwrap_or([0.0, 0.0]);
+            for k in 0..3 {
+                // Keyed by the face itself: these corners share nothing with charts.
+                face[k] = vertex(&mut out, (tri[k], NONE, fi as u32), tri[k], uv);
+            }
+        }
+        out.faces.push(face);
+        out.face_source.push(fi as u32);
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geom::{cross, norm, sub};
+
+    /// A jittered planar grid in 3D, tilted out of the xy plane.
+    fn tilted_grid(n: u32) -> (Vec<[f64; 3]>, Vec<[u32; 3]>, Vec<u32>) {
+        let mut pos = Vec::new();
+        for j in 0..=n {
+            for i in 0..=n {
+                let (x, y) = (
+                    i as f64
+                        + 0.3 * ((i * 7 + j * 3) % 5) as f64 / 5.0
+                            * f64::from(i > 0 && i < n && j > 0 && j < n),
+                    j as f64,
+                );
+                // Plane spanned by (1,0,1)/√2 and (0,1,0).
+                pos.push([x / 2f64.sqrt(), y, x / 2f64.sqrt()]);
+            }
+        }
+        let id = |i: u32, j: u32| j * (n + 1) + i;
+        let mut faces = Vec::new();
+        for j in 0..n {
+            for i in 0..n {
+                faces.push([id(i, j), id(i + 1, j), id(i + 1, j + 1)]);
+                faces.push([id(i, j), id(i + 1, j + 1), id(i, j + 1)]);
+            }
+        }
+        let mut boundary = Vec::new();
+        for i in 0..n {
+            boundary.push(id(i, 0));
+        }
+        for j in 0..n {
+            boundary.push(id(n, j));
+        }
+        for i in (1..=n).rev() {
+            boundary.push(id(i, n));
+        }
+        for j in (1..=n).rev() {
+            boundary.push(id(0, j));
+        }
+        (pos, faces, boundary)
+    }
+
+    fn stretch_and_conformal(
+        pos: &[[f64; 3]],
+        faces: &[[u32; 3]],
+        uv: &[[f64; 2]],
+    ) -> crate::metrics::Distortion {
+        let xyz: Vec<_> = faces.iter().map(|f| f.map(|v| pos[v as usize])).collect();
+        let t: Vec<_> = faces.iter().map(|f| f.map(|v| uv[v as usize])).collect();
+        crate::metrics::distortion(&xyz, &t, &vec![0; faces.len()])
+    }
+
+    #[test]
+    fn lscm_maps_a_planar_chart_isometrically() {
+        let (pos, faces, boundary) = tilted_grid(8);
+        let uv = lscm::lscm(&pos, &faces, &boundary).unwrap();
+        let d = stretch_and_conformal(&pos, &faces, &uv);
+        assert!((d.stretch_l2.unwrap() - 1.0).abs() < 1e-9, "{d:?}");
+        assert!((d.stretch_linf.unwrap() - 1.0).abs() < 1e-9, "{d:?}");
+        assert!((d.conformal_max.unwrap() - 1.0).abs() < 1e-9, "{d:?}");
+        assert!(validate::check_chart(&faces, &uv, &boundary).is_valid());
+        // Pinned at 3D scale: isometric without rescaling.
+        let a3: f64 = faces
+            .iter()
+            .map(|f| {
+                let p = f.map(|v| pos[v as usize]);
+                norm(cross(sub(p[1], p[0]), sub(p[2], p[0]))) / 2.0
+            })
+            .sum();
+        let auv: f64 = faces
+            .iter()
+            .map(|f| {
+                validate::orient(uv[f[0] as usize], uv[f[1] as usize], uv[f[2] as usize]) / 2.0
+            })
+            .sum();
+        assert!((a3 - auv).abs() < 1e-9 * a3, "{a3} vs {auv}");
+    }
+
+    #[test]
+    fn mean_value_map_is_valid_on_a_planar_chart() {
+        let (pos, faces, boundary) = tilted_grid(8);
+        let uv = convex::mean_value(&pos, &faces, &boundary).unwrap();
+        assert!(validate::check_chart(&faces, &uv, &boundary).is_valid());
+    }
+}

@@ -1,0 +1,187 @@
+//! Validation of flattened charts: flipped or collapsed triangles, and boundary loops that
+//! cross themselves. A disk whose triangles all keep their orientation and whose boundary is a
+//! simple polygon is embedded one-to-one, so these two checks are the whole injectivity test
+//! for a chart (overlaps between charts are the packer's to rule out).
+//!
+//! Signs come from Shewchuk's adaptive exact `orient2d` (the `robust` crate): a flip is never
+//! missed or invented by rounding.
+
+use robust::{Coord, orient2d};
+use serde::Serialize;
+
+/// What is wrong with one chart's UVs.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+pub struct ChartCheck {
+    /// Triangles whose UV orientation is opposite to the chart's majority.
+    pub flipped: usize,
+    /// Triangles with (near) zero UV area: below 1e-12 of the chart's UV area.
+    pub degenerate: usize,
+    /// Pairs of boundary edges that intersect or touch (other than neighbours at their
+    /// shared vertex).
+    pub boundary_intersections: usize,
+    /// The majority orientation is clockwise (mirrored chart).
+    pub mirrored: bool,
+}
+
+impl ChartCheck {
+    /// No flips, no collapsed triangles, a simple boundary.
+    pub fn is_valid(&self) -> bool {
+        self.flipped == 0 && self.degenerate == 0 && self.boundary_intersections == 0
+    }
+}
+
+fn c(p: [f64; 2]) -> Coord<f64> {
+    Coord { x: p[0], y: p[1] }
+}
+
+/// Signed UV area ×2 of a triangle (exact sign).
+pub fn orient(a: [f64; 2], b: [f64; 2], d: [f64; 2]) -> f64 {
+    orient2d(c(a), c(b), c(d))
+}
+
+/// Checks a chart: `faces` over `uv`, `boundary` its boundary loop (vertex ids in order).
+pub fn check_chart(faces: &[[u32; 3]], uv: &[[f64; 2]], boundary: &[u32]) -> ChartCheck {
+    let areas: Vec<f64> = faces
+        .iter()
+        .map(|f| orient(uv[f[0] as usize], uv[f[1] as usize], uv[f[2] as usize]))
+        .collect();
+    let signed: f64 = areas.iter().sum();
+    let total: f64 = areas.iter().map(|a| a.abs()).sum();
+    let major = if signed < 0.0 { -1.0 } else { 1.0 };
+    let mut out = ChartCheck {
+        mirrored: signed < 0.0,
+        ..ChartCheck::default()
+    };
+    for &a in &areas {
+        if a.abs() <= 1e-12 * total || a == 0.0 {
+            out.degenerate += 1;
+        } else if a * major < 0.0 {
+            out.flipped += 1;
+        }
+    }
+    out.boundary_intersections = boundary_self_intersections(uv, boundary);
+    out
+}
+
+/// Counts intersecting pairs of edges of the closed polygon `loop_` (vertex ids into `uv`),
+/// with a uniform grid so that only nearby edges are tested: O(n) for a well-spread boundary.
+pub fn boundary_self_intersections(uv: &[[f64; 2]], loop_: &[u32]) -> usize {
+    let n = loop_.len();
+    if n < 3 {
+        return 0;
+    }
+    let seg = |i: usize| (uv[loop_[i] as usize], uv[loop_[(i + 1) % n] as usize]);
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    let mut total_len = 0.0;
+    for i in 0..n {
+        let (a, b) = seg(i);
+        for k in 0..2 {
+            lo[k] = lo[k].min(a[k]);
+            hi[k] = hi[k].max(a[k]);
+        }
+        total_len += ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt();
+    }
+    let cell = (total_len / n as f64).max((hi[0] - lo[0]).max(hi[1] - lo[1]) / 1024.0);
+    if !cell.is_finite() || cell <= 0.0 {
+        // Every boundary vertex in one place: the boundary is degenerate throughout.
+        return n;
+    }
+    let dims = [0, 1].map(|k| (((hi[k] - lo[k]) / cell).floor() as usize + 1).min(4096));
+    let cell_of =
+        |p: f64, k: usize| (((p - lo[k]) / cell).floor().max(0.0) as usize).min(dims[k] - 1);
+    let mut grid: crate::hash::FastMap<(usize, usize), Vec<u32>> = crate::hash::FastMap::default();
+    let mut stamp = vec![usize::MAX; n];
+    let mut count = 0;
+    for i in 0..n {
+        let (a, b) = seg(i);
+        let (x0, x1) = (cell_of(a[0].min(b[0]), 0), cell_of(a[0].max(b[0]), 0));
+        let (y0, y1) = (cell_of(a[1].min(b[1]), 1), cell_of(a[1].max(b[1]), 1));
+        for x in x0..=x1 {
+            for y in y0..=y1 {
+                let bucket = grid.entry((x, y)).or_default();
+                for &j in bucket.iter() {
+                    let j = j as usize;
+                    if stamp[j] == i {
+                        continue;
+                    }
+                    stamp[j] = i;
+                    if segments_conflict(i, j, n, &seg) {
+                        count += 1;
+                    }
+                }
+                bucket.push(i as u32);
+            }
+        }
+    }
+    count
+}
+
+/// Whether boundary edges `i` and `j` (j < i) intersect in a way a simple polygon forbids.
+fn segments_conflict(
+    i: usize,
+    j: usize,
+    n: usize,
+    seg: &impl Fn(usize) -> ([f64; 2], [f64; 2]),
+) -> bool {
+    let (a, b) = seg(i);
+    let (p, q) = seg(j);
+    let adjacent_after = (j + 1) % n == i; // j ends where i starts
+    let adjacent_before = (i + 1) % n == j; // i ends where j starts
+    if adjacent_after || adjacent_before {
+        // Neighbours share a vertex; they conflict only if they fold back over each other.
+        let (shared, x, y) = if adjacent_after { (a, b, p) } else { (b, a, q) };
+        if n == 3 {
+            return false;
+        }
+        return orient(shared, x, y) == 0.0
+            && (x[0] - shared[0]) * (y[0] - shared[0]) + (x[1] - shared[1]) * (y[1] - shared[1])
+                > 0.0;
+    }
+    let (o1, o2) = (orient(a, b, p), orient(a, b, q));
+    let (o3, o4) = (orient(p, q, a), orient(p, q, b));
+    if o1 * o2 < 0.0 && o3 * o4 < 0.0 {
+        return true;
+    }
+    let on = |s: [f64; 2], e: [f64; 2], x: [f64; 2]| {
+        x[0] >= s[0].min(e[0])
+            && x[0] <= s[0].max(e[0])
+            && x[1] >= s[1].min(e[1])
+            && x[1] <= s[1].max(e[1])
+    };
+    (o1 == 0.0 && on(a, b, p))
+        || (o2 == 0.0 && on(a, b, q))
+        || (o3 == 0.0 && on(p, q, a))
+        || (o4 == 0.0 && on(p, q, b))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn square_is_valid_and_a_bowtie_boundary_is_caught() {
+        let uv = [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]];
+        let faces = [[0, 1, 2], [0, 2, 3]];
+        let ok = check_chart(&faces, &uv, &[0, 1, 2, 3]);
+        assert!(ok.is_valid(), "{ok:?}");
+        // Swap two corners: the loop 0-1-3-2 crosses itself.
+        assert_eq!(boundary_self_intersections(&uv, &[0, 1, 3, 2]), 1);
+    }
+
+    #[test]
+    fn flipped_and_collapsed_triangles_are_counted() {
+        let uv = [
+            [0.0, 0.0],
+            [1.0, 0.0],
+            [1.0, 1.0],
+            [0.0, 1.0],
+            [2.0, 0.0],
+            [0.5, 0.0],
+        ];
+        // Two CCW, one CW, one with all corners on a line.
+        let faces = [[0, 1, 2], [0, 2, 3], [1, 2, 4], [0, 5, 1]];
+        let c = check_chart(&faces, &uv, &[0, 1, 4, 2, 3]);
+        assert_eq!((c.flipped, c.degenerate, c.mirrored), (1, 1, false));
+        assert!(!c.is_valid());
+    }
+}

@@ -1,0 +1,183 @@
+//! Flattening: LSCM on every chart, validation and repair, and metrics that agree with the
+//! independent checker.
+
+use std::path::Path;
+
+use crate::common::*;
+use unfold::mesh::clean::{CleanConfig, CleanupReport, Surface, clean};
+use unfold::mesh::topology::Topology;
+use unfold::param::{self, Flattened};
+use unfold::segment::{self, SegmentConfig};
+
+pub fn flatten_asset(a: &unfold::mesh::Asset) -> (Surface, CleanupReport, Flattened) {
+    let (s, r) = clean(&a.mesh, &CleanConfig::default()).unwrap();
+    let t = Topology::build(&s.faces, s.positions.len()).unwrap();
+    let cfg = SegmentConfig::default();
+    let charts = segment::segment(&a.mesh, &s, &t, &cfg);
+    let flat = param::flatten(&a.mesh, &s, &t, &charts, &cfg)
+        .unwrap_or_else(|e| panic!("{}: {e}", a.path.display()));
+    (s, r, flat)
+}
+
+/// Charts side by side along u with a gap, scaled into [0,1]²: a valid, overlap-free layout
+/// (not a packing) for checking the flattening on its own.
+pub fn strip_layout(flat: &Flattened) -> Vec<Vec<[f64; 2]>> {
+    let mut x = 0.0;
+    let mut placed = Vec::new();
+    let mut height: f64 = 0.0;
+    for uv in &flat.uv {
+        let w = uv.iter().map(|t| t[0]).fold(0.0, f64::max);
+        height = height.max(uv.iter().map(|t| t[1]).fold(0.0, f64::max));
+        placed.push(uv.iter().map(|t| [t[0] + x, t[1]]).collect::<Vec<_>>());
+        x += w * 1.05 + 1e-9;
+    }
+    let s = 1.0 / x.max(height).max(1e-300);
+    for p in &mut placed {
+        for t in p.iter_mut() {
+            *t = [t[0] * s, t[1] * s];
+        }
+    }
+    placed
+}
+
+#[test]
+fn every_corpus_mesh_and_sample_flattens_without_flips_or_boundary_crossings() {
+    let mut paths = all_corpus_meshes();
+    for e in std::fs::read_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join("samples")).unwrap() {
+        let p = e.unwrap().path();
+        if p.extension().is_some_and(|x| x == "obj") {
+            paths.push(p);
+        }
+    }
+    for p in paths {
+        let a = load(&p);
+        let (_, _, flat) = flatten_asset(&a);
+        for (c, chk) in flat.checks.iter().enumerate() {
+            assert!(chk.is_valid(), "{} chart {c}: {chk:?}", p.display());
+            assert!(!chk.mirrored, "{} chart {c} is mirrored", p.display());
+        }
+        // Repair adds at most a few charts per repaired chart.
+        assert!(
+            flat.added_charts <= 4 * flat.repaired_charts.max(1),
+            "{}: {} charts added for {} repaired",
+            p.display(),
+            flat.added_charts,
+            flat.repaired_charts
+        );
+    }
+}
+
+/// The evaluation venv's Python (`../shared/tools/setup_eval_env.sh` makes it; made here on
+/// first use if missing, so this test runs the same on a fresh machine).
+fn eval_python() -> std::path::PathBuf {
+    let env = std::env::var_os("UNFOLD_EVAL_ENV")
+        .map(std::path::PathBuf::from)
+        .unwrap_or_else(|| {
+            Path::new(&std::env::var_os("HOME").expect("HOME")).join(".cache/unfold-eval")
+        });
+    let py = env.join("bin/python");
+    if !py.exists() {
+        let script = meshes_dir().join("../tools/setup_eval_env.sh");
+        let st = std::process::Command::new("bash")
+            .arg(&script)
+            .arg(&env)
+            .status()
+            .expect("run setup_eval_env.sh");
+        assert!(st.success(), "setup_eval_env.sh failed");
+    }
+    py
+}
+
+#[test]
+fn metrics_agree_with_atlas_eval_and_lscm_is_near_conformal() {
+    let py = eval_python();
+    let tool = meshes_dir().join("../tools/atlas_eval.py");
+    let dir = temp_dir("metrics");
+    for name in ["cow.obj", "spot.obj", "rocker-arm.obj", "fandisk.obj"] {
+        let a = load(&corpus(name));
+        let (s, r, flat) = flatten_asset(&a);
+        let placed = strip_layout(&flat);
+        let out = param::output_mesh(&a.mesh, &s, &r.set_aside, &flat, &placed, false);
+        let path = dir.join(name);
+        unfold::mesh::write(&path, &a, &out, Default::default()).unwrap();
+        // Our metrics on exactly what was written, with the text's numbers read as f64 as the
+        // checker reads them (our loader keeps UVs as f32, which differs in the last digits).
+        let (xyz, uv) = read_obj_f64(&path);
+        let mut chart = vec![0u32; a.mesh.faces.len()];
+        for (c, ch) in flat.cut.charts.iter().enumerate() {
+            for &sf in &ch.face_surface {
+                chart[s.face_source[sf as usize] as usize] = c as u32;
+            }
+        }
+        let ours = unfold::metrics::distortion(&xyz, &uv, &chart);
+        let o = std::process::Command::new(&py)
+            .arg(&tool)
+            .arg(corpus(name))
+            .arg(&path)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let theirs: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        let cmp = |key: &str, v: Option<f64>| {
+            let t = theirs[key]
+                .as_f64()
+                .unwrap_or_else(|| panic!("{name}: {key} missing: {theirs}"));
+            let v = v.unwrap();
+            assert!(
+                (v - t).abs() <= 1e-6 * t.abs().max(1e-12),
+                "{name}: {key} ours {v} theirs {t}"
+            );
+        };
+        eprintln!("{name}: ours {ours:?}");
+        cmp("stretch_l2", ours.stretch_l2);
+        cmp("stretch_linf", ours.stretch_linf);
+        cmp("stretch_l2_per_chart", ours.stretch_l2_per_chart);
+        cmp("conformal_mean", ours.conformal_mean);
+        cmp("conformal_max", ours.conformal_max);
+        cmp("area_l2", ours.area_l2);
+        cmp("angle_l2", ours.angle_l2);
+        cmp("seed_l2_area", ours.seed_l2_area);
+        cmp("seed_linf_area", ours.seed_linf_area);
+        cmp("seed_l2_angle", ours.seed_l2_angle);
+        cmp("seed_linf_angle", ours.seed_linf_angle);
+        assert_eq!(theirs["flipped_faces"], 0, "{name}");
+        assert_eq!(theirs["overlapping_face_pairs"], 0, "{name}");
+        assert_eq!(theirs["non_disk_charts"], 0, "{name}");
+        assert_eq!(ours.flipped_faces, 0);
+        eprintln!(
+            "{name}: charts {} theirs {}",
+            flat.cut.charts.len(),
+            theirs["charts"]
+        );
+    }
+}
+
+/// Per face 3D and UV triangles of an `f v/vt` OBJ, numbers parsed as f64.
+type Triangles = (Vec<[[f64; 3]; 3]>, Vec<[[f64; 2]; 3]>);
+
+fn read_obj_f64(path: &Path) -> Triangles {
+    let text = std::fs::read_to_string(path).unwrap();
+    let (mut v, mut vt, mut xyz, mut uv) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    for line in text.lines() {
+        let t: Vec<&str> = line.split_whitespace().collect();
+        match t.first() {
+            Some(&"v") => v.push([0, 1, 2].map(|k| t[k + 1].parse::<f64>().unwrap())),
+            Some(&"vt") => vt.push([0, 1].map(|k| t[k + 1].parse::<f64>().unwrap())),
+            Some(&"f") => {
+                let c: Vec<(usize, usize)> = t[1..]
+                    .iter()
+                    .map(|s| {
+                        let mut p = s.split('/');
+                        let a: usize = p.next().unwrap().parse().unwrap();
+                        let b: usize = p.next().unwrap().parse().unwrap();
+                        (a - 1, b - 1)
+                    })
+                    .collect();
+                xyz.push([0, 1, 2].map(|k| v[c[k].0]));
+                uv.push([0, 1, 2].map(|k| vt[c[k].1]));
+            }
+            _ => {}
+        }
+    }
+    (xyz, uv)
+}
