@@ -40,6 +40,26 @@ enum Command {
         #[arg(long)]
         charts: bool,
     },
+    /// Unwrap a mesh: segment, cut, flatten (LSCM), pack, and write it with the new UV set.
+    Unwrap {
+        /// Mesh file (.obj, .gltf, .glb).
+        mesh: PathBuf,
+        /// Output mesh (.obj, .gltf, .glb); the extension picks the format.
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Atlas side in texels (overrides `[pack] resolution`; default 1024).
+        #[arg(long)]
+        resolution: Option<u32>,
+        /// Padding in texels (overrides `[pack] padding`; default 2).
+        #[arg(long)]
+        padding: Option<u32>,
+        /// Config file.
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Write a JSON report of charts, seams and distortion here.
+        #[arg(long)]
+        report: Option<PathBuf>,
+    },
     /// Write the procedurally generated sample meshes (torus, genus-2, cylinder, crate, spheres).
     Samples {
         /// Output folder.
@@ -78,6 +98,66 @@ fn run(cli: Cli) -> Result<()> {
                 println!("{}", serde_json::to_string_pretty(&rep)?);
             } else {
                 print!("{}", inspect_text(&rep));
+            }
+            Ok(())
+        }
+        Command::Unwrap {
+            mesh,
+            output,
+            resolution,
+            padding,
+            config,
+            report,
+        } => {
+            let mut cfg = load_config(config.as_deref())?;
+            if let Some(r) = resolution {
+                cfg.pack.resolution = r;
+            }
+            if let Some(p) = padding {
+                cfg.pack.padding = p;
+            }
+            if cfg.pack.resolution == 0 || cfg.pack.padding >= cfg.pack.resolution / 2 {
+                anyhow::bail!(
+                    "--resolution {} with --padding {}: padding must be less than half the resolution",
+                    cfg.pack.resolution,
+                    cfg.pack.padding
+                );
+            }
+            if mesh::Format::from_path(&output).is_none() {
+                anyhow::bail!(
+                    "{}: unsupported output format (expected .obj, .gltf or .glb)",
+                    output.display()
+                );
+            }
+            let asset = mesh::load(&mesh)?;
+            let done = unfold::pipeline::unwrap(&asset, &cfg)
+                .with_context(|| format!("{}", mesh.display()))?;
+            let opts = mesh::WriteOptions {
+                keep_original_uvs: cfg.output.keep_original_uvs,
+            };
+            mesh::write(&output, &asset, &done.mesh, opts)?;
+            let s = &done.summary;
+            println!(
+                "{} -> {}: {} charts, {} seam edges, stretch L2 {:.4} (per chart {:.4}), conformal {:.4}, {} flipped",
+                mesh.display(),
+                output.display(),
+                s.charts.charts,
+                s.charts.seam_edges,
+                s.distortion.stretch_l2.unwrap_or(f64::NAN),
+                s.distortion.stretch_l2_per_chart.unwrap_or(f64::NAN),
+                s.distortion.conformal_mean.unwrap_or(f64::NAN),
+                s.distortion.flipped_faces
+            );
+            if let Some(rp) = report {
+                let rep = report::UnwrapReport {
+                    schema_version: report::SCHEMA_VERSION,
+                    input: mesh.display().to_string(),
+                    output: output.display().to_string(),
+                    summary: done.summary,
+                };
+                let text = serde_json::to_vec_pretty(&rep)?;
+                unfold::fsutil::write_atomically(&rp, &text)
+                    .with_context(|| format!("{}: cannot write report", rp.display()))?;
             }
             Ok(())
         }

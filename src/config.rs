@@ -18,6 +18,8 @@ pub struct Config {
     pub cleanup: CleanConfig,
     /// `[segment]`: how the surface is divided into charts.
     pub segment: crate::segment::SegmentConfig,
+    /// `[pack]`: atlas resolution and padding.
+    pub pack: crate::pack::PackConfig,
     /// `[output]`: how meshes are written.
     pub output: OutputConfig,
 }
@@ -104,6 +106,12 @@ impl Config {
                 "cleanup.weld_tolerance",
                 "must be between 0 and 0.1 (a fraction of the bounding-box diagonal)",
             ));
+        }
+        if self.pack.resolution == 0 || self.pack.resolution > 65536 {
+            return Err(invalid("pack.resolution", "must be between 1 and 65536 texels"));
+        }
+        if self.pack.padding >= self.pack.resolution / 2 {
+            return Err(invalid("pack.padding", "must be less than half the resolution"));
         }
         Ok(())
     }

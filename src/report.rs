@@ -210,7 +210,7 @@ pub fn chart_summary(
     let t1 = std::time::Instant::now();
     let cut = cutting::cut(surface, topo, &charts)?;
     let t2 = std::time::Instant::now();
-    Ok(measure_charts(
+    Ok(measure_cut(
         mesh,
         surface,
         topo,
@@ -220,7 +220,8 @@ pub fn chart_summary(
     ))
 }
 
-fn measure_charts(
+/// Measures a cut surface: chart count, disks, seams, largest chart, projected stretch.
+pub fn measure_cut(
     mesh: &Mesh,
     surface: &Surface,
     topo: &Topology,
@@ -269,4 +270,18 @@ fn measure_charts(
         projected_stretch_mean: share(stretch_acc),
         milliseconds: times.map(|d| d.as_secs_f64() * 1e3),
     }
+}
+
+/// `unfold unwrap --report`: what one unwrap produced.
+#[derive(Debug, Clone, Serialize)]
+pub struct UnwrapReport {
+    /// Layout version of this JSON.
+    pub schema_version: u32,
+    /// The input mesh.
+    pub input: String,
+    /// The written mesh.
+    pub output: String,
+    /// Everything measured.
+    #[serde(flatten)]
+    pub summary: crate::pipeline::UnwrapSummary,
 }

@@ -1,0 +1,130 @@
+//! The stages wired together for one asset: clean → topology → segment → cut → flatten →
+//! pack → output mesh. Library callers (and the CLI's `unwrap`) use [`unwrap`]; the batch
+//! runner will call it per asset.
+
+use std::time::Instant;
+
+use serde::Serialize;
+
+use crate::config::Config;
+use crate::mesh::clean::{self, CleanError};
+use crate::mesh::topology::{Topology, TopologyError};
+use crate::mesh::{Asset, OutputMesh};
+use crate::metrics::{self, Distortion};
+use crate::pack::{self, PackError};
+use crate::param::{self, Method, ParamError};
+use crate::report::ChartSummary;
+use crate::segment;
+
+/// Why an asset could not be unwrapped.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum PipelineError {
+    /// Cleanup refused the mesh.
+    #[error(transparent)]
+    Clean(#[from] CleanError),
+    /// The cleaned surface is not manifold (a cleanup bug, reported).
+    #[error("cleaned surface is not manifold: {0}")]
+    Topology(#[from] TopologyError),
+    /// Flattening failed.
+    #[error(transparent)]
+    Param(#[from] ParamError),
+    /// Packing failed.
+    #[error(transparent)]
+    Pack(#[from] PackError),
+}
+
+/// What the unwrap did, for the report.
+#[derive(Debug, Clone, Serialize)]
+pub struct UnwrapSummary {
+    /// Charts, seams and segmentation measures (after repair).
+    pub charts: ChartSummary,
+    /// Charts of the segmentation that needed repair (split or fallback).
+    pub repaired_charts: usize,
+    /// Charts repair added.
+    pub added_charts: usize,
+    /// Charts flattened by the mean-value fallback instead of LSCM.
+    pub fallback_charts: usize,
+    /// Distortion of the packed atlas, as `atlas_eval.py` defines it.
+    pub distortion: Distortion,
+    /// Atlas side, texels.
+    pub resolution: u32,
+    /// Padding, texels.
+    pub padding: u32,
+    /// Texels per model unit.
+    pub texels_per_unit: f64,
+    /// Milliseconds per stage: clean, segment, flatten (incl. cut and repair), pack.
+    pub milliseconds: [f64; 4],
+}
+
+/// The unwrapped asset: the mesh to write and what was measured.
+#[derive(Debug, Clone)]
+pub struct Unwrapped {
+    /// Output mesh with the new UV set.
+    pub mesh: OutputMesh,
+    /// Measures for the report.
+    pub summary: UnwrapSummary,
+}
+
+/// Unwraps one asset with `cfg`.
+pub fn unwrap(asset: &Asset, cfg: &Config) -> Result<Unwrapped, PipelineError> {
+    let mesh = &asset.mesh;
+    let t0 = Instant::now();
+    let (surface, cleanup) = clean::clean(mesh, &cfg.cleanup)?;
+    let topo = Topology::build(&surface.faces, surface.positions.len())?;
+    let t1 = Instant::now();
+    let charts = segment::segment(mesh, &surface, &topo, &cfg.segment);
+    let t2 = Instant::now();
+    let flat = param::flatten(mesh, &surface, &topo, &charts, &cfg.segment)?;
+    let t3 = Instant::now();
+    let atlas = pack::pack(&flat.uv, &cfg.pack)?;
+    let t4 = Instant::now();
+    let out = param::output_mesh(
+        mesh,
+        &surface,
+        &cleanup.set_aside,
+        &flat,
+        &atlas.uv,
+        cfg.cleanup.drop_degenerate,
+    );
+    // Distortion of what is written (f32 UVs), per output face, charts by output vertex.
+    let mut chart_of_face = vec![0u32; mesh.faces.len()];
+    for (c, ch) in flat.cut.charts.iter().enumerate() {
+        for &sf in &ch.face_surface {
+            chart_of_face[surface.face_source[sf as usize] as usize] = c as u32;
+        }
+    }
+    let uv = out.uv.as_deref().unwrap_or(&[]);
+    let xyz: Vec<[[f64; 3]; 3]> = out
+        .faces
+        .iter()
+        .map(|f| f.map(|v| mesh.positions[out.vertex_source[v as usize] as usize]))
+        .collect();
+    let tuv: Vec<[[f64; 2]; 3]> = out
+        .faces
+        .iter()
+        .map(|f| f.map(|v| uv[v as usize].map(f64::from)))
+        .collect();
+    let fchart: Vec<u32> = out
+        .face_source
+        .iter()
+        .map(|&fi| chart_of_face[fi as usize])
+        .collect();
+    let distortion = metrics::distortion(&xyz, &tuv, &fchart);
+    let chart_summary = crate::report::measure_cut(mesh, &surface, &topo, &cfg.segment, &flat.cut, [t2 - t1, t3 - t2]);
+    let ms = |a: Instant, b: Instant| (b - a).as_secs_f64() * 1e3;
+    Ok(Unwrapped {
+        mesh: out,
+        summary: UnwrapSummary {
+            charts: chart_summary,
+            repaired_charts: flat.repaired_charts,
+            added_charts: flat.added_charts,
+            fallback_charts: flat.method.iter().filter(|&&m| m == Method::MeanValue).count(),
+            distortion,
+            resolution: cfg.pack.resolution,
+            padding: cfg.pack.padding,
+            texels_per_unit: atlas.texels_per_unit,
+            milliseconds: [ms(t0, t1), ms(t1, t2), ms(t2, t3), ms(t3, t4)],
+        },
+    })
+}
