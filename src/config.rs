@@ -18,6 +18,8 @@ pub struct Config {
     pub cleanup: CleanConfig,
     /// `[segment]`: how the surface is divided into charts.
     pub segment: crate::segment::SegmentConfig,
+    /// `[param]`: flattening.
+    pub param: crate::param::ParamConfig,
     /// `[pack]`: atlas resolution and padding.
     pub pack: crate::pack::PackConfig,
     /// `[output]`: how meshes are written.
@@ -107,11 +109,24 @@ impl Config {
                 "must be between 0 and 0.1 (a fraction of the bounding-box diagonal)",
             ));
         }
+        let s = self.param.max_chart_stretch;
+        if !s.is_finite() || (s != 0.0 && s < 1.0) {
+            return Err(invalid(
+                "param.max_chart_stretch",
+                "must be 0 (off) or at least 1 (Sander stretch is never below 1)",
+            ));
+        }
         if self.pack.resolution == 0 || self.pack.resolution > 65536 {
-            return Err(invalid("pack.resolution", "must be between 1 and 65536 texels"));
+            return Err(invalid(
+                "pack.resolution",
+                "must be between 1 and 65536 texels",
+            ));
         }
         if self.pack.padding >= self.pack.resolution / 2 {
-            return Err(invalid("pack.padding", "must be less than half the resolution"));
+            return Err(invalid(
+                "pack.padding",
+                "must be less than half the resolution",
+            ));
         }
         Ok(())
     }

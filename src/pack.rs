@@ -119,7 +119,14 @@ fn min_rect_angle(uv: &[[f64; 2]]) -> f64 {
         let ang = -(b[1] - a[1]).atan2(b[0] - a[0]);
         let (w, hh) = extent(&h, ang);
         if w * hh < best.0 - 1e-12 * best.0.abs().min(1e300) {
-            best = (w * hh, if w >= hh { ang } else { ang + std::f64::consts::FRAC_PI_2 });
+            best = (
+                w * hh,
+                if w >= hh {
+                    ang
+                } else {
+                    ang + std::f64::consts::FRAC_PI_2
+                },
+            );
         }
     }
     best.1
@@ -199,7 +206,9 @@ pub fn pack(charts: &[Vec<[f64; 2]>], cfg: &PackConfig) -> Result<Atlas, PackErr
     let sizes_at = |s: f64| -> Vec<(u32, u32)> {
         dims.iter()
             .map(|&(w, h)| {
-                let t = |x: f64| ((x * s).ceil() as u64 + 1 + 2 * pad as u64).min(u32::MAX as u64) as u32;
+                let t = |x: f64| {
+                    ((x * s).ceil() as u64 + 1 + 2 * pad as u64).min(u32::MAX as u64) as u32
+                };
                 (t(w), t(h))
             })
             .collect()
@@ -207,8 +216,16 @@ pub fn pack(charts: &[Vec<[f64; 2]>], cfg: &PackConfig) -> Result<Atlas, PackErr
     let fits = |s: f64| -> Option<Vec<(u32, u32)>> {
         let sizes = sizes_at(s);
         let mut order: Vec<usize> = (0..sizes.len()).collect();
-        order.sort_by(|&a, &b| sizes[b].1.cmp(&sizes[a].1).then(sizes[b].0.cmp(&sizes[a].0)).then(a.cmp(&b)));
-        shelves(&sizes, &order, n).map(|p| (sizes, p)).map(|(_, p)| p)
+        order.sort_by(|&a, &b| {
+            sizes[b]
+                .1
+                .cmp(&sizes[a].1)
+                .then(sizes[b].0.cmp(&sizes[a].0))
+                .then(a.cmp(&b))
+        });
+        shelves(&sizes, &order, n)
+            .map(|p| (sizes, p))
+            .map(|(_, p)| p)
     };
     if fits(0.0).is_none() {
         return Err(PackError::DoesNotFit {
@@ -282,21 +299,33 @@ mod tests {
         let square = vec![[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]];
         let thin = vec![[0.0, 0.0], [3.0, 0.1], [2.9, 0.4]];
         let charts = vec![square.clone(), thin, square];
-        let cfg = PackConfig { resolution: 256, padding: 4 };
+        let cfg = PackConfig {
+            resolution: 256,
+            padding: 4,
+        };
         let a = pack(&charts, &cfg).unwrap();
         for (c, uv) in a.uv.iter().enumerate() {
             let p = a.placements[c];
             for t in uv {
                 let (x, y) = (t[0] * 256.0, t[1] * 256.0);
                 assert!(t[0] >= 0.0 && t[0] <= 1.0 && t[1] >= 0.0 && t[1] <= 1.0);
-                assert!(x >= (p.x + 4) as f64 && x <= (p.x + p.width - 4) as f64, "{x} in {p:?}");
-                assert!(y >= (p.y + 4) as f64 && y <= (p.y + p.height - 4) as f64, "{y} in {p:?}");
+                assert!(
+                    x >= (p.x + 4) as f64 && x <= (p.x + p.width - 4) as f64,
+                    "{x} in {p:?}"
+                );
+                assert!(
+                    y >= (p.y + 4) as f64 && y <= (p.y + p.height - 4) as f64,
+                    "{y} in {p:?}"
+                );
             }
         }
         for i in 0..3 {
             for j in 0..i {
                 let (a, b) = (a.placements[i], a.placements[j]);
-                let apart = a.x + a.width <= b.x || b.x + b.width <= a.x || a.y + a.height <= b.y || b.y + b.height <= a.y;
+                let apart = a.x + a.width <= b.x
+                    || b.x + b.width <= a.x
+                    || a.y + a.height <= b.y
+                    || b.y + b.height <= a.y;
                 assert!(apart, "{a:?} overlaps {b:?}");
             }
         }
@@ -306,7 +335,8 @@ mod tests {
     fn a_single_square_chart_fills_most_of_the_atlas() {
         let square = vec![[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]];
         let a = pack(&[square], &PackConfig::default()).unwrap();
-        let span = a.uv[0].iter().map(|t| t[0]).fold(0.0, f64::max) - a.uv[0].iter().map(|t| t[0]).fold(1.0, f64::min);
+        let span = a.uv[0].iter().map(|t| t[0]).fold(0.0, f64::max)
+            - a.uv[0].iter().map(|t| t[0]).fold(1.0, f64::min);
         assert!(span > 0.99, "{span}");
     }
 

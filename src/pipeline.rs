@@ -75,7 +75,7 @@ pub fn unwrap(asset: &Asset, cfg: &Config) -> Result<Unwrapped, PipelineError> {
     let t1 = Instant::now();
     let charts = segment::segment(mesh, &surface, &topo, &cfg.segment);
     let t2 = Instant::now();
-    let flat = param::flatten(mesh, &surface, &topo, &charts, &cfg.segment)?;
+    let flat = param::flatten(mesh, &surface, &topo, &charts, &cfg.segment, &cfg.param)?;
     let t3 = Instant::now();
     let atlas = pack::pack(&flat.uv, &cfg.pack)?;
     let t4 = Instant::now();
@@ -111,7 +111,14 @@ pub fn unwrap(asset: &Asset, cfg: &Config) -> Result<Unwrapped, PipelineError> {
         .map(|&fi| chart_of_face[fi as usize])
         .collect();
     let distortion = metrics::distortion(&xyz, &tuv, &fchart);
-    let chart_summary = crate::report::measure_cut(mesh, &surface, &topo, &cfg.segment, &flat.cut, [t2 - t1, t3 - t2]);
+    let chart_summary = crate::report::measure_cut(
+        mesh,
+        &surface,
+        &topo,
+        &cfg.segment,
+        &flat.cut,
+        [t2 - t1, t3 - t2],
+    );
     let ms = |a: Instant, b: Instant| (b - a).as_secs_f64() * 1e3;
     Ok(Unwrapped {
         mesh: out,
@@ -119,7 +126,11 @@ pub fn unwrap(asset: &Asset, cfg: &Config) -> Result<Unwrapped, PipelineError> {
             charts: chart_summary,
             repaired_charts: flat.repaired_charts,
             added_charts: flat.added_charts,
-            fallback_charts: flat.method.iter().filter(|&&m| m == Method::MeanValue).count(),
+            fallback_charts: flat
+                .method
+                .iter()
+                .filter(|&&m| m == Method::MeanValue)
+                .count(),
             distortion,
             resolution: cfg.pack.resolution,
             padding: cfg.pack.padding,

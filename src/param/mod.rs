@@ -25,7 +25,42 @@ use crate::segment::{self, Charts, SegmentConfig};
 use crate::validate::{self, ChartCheck};
 
 /// How many times a chart may be halved before the convex fallback takes over.
-pub const MAX_SPLIT_DEPTH: u32 = 4;
+pub const MAX_SPLIT_DEPTH: u32 = 6;
+
+/// `[param]` settings.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ParamConfig {
+    /// A chart whose LSCM map has a Sander L2 stretch (chart normalised to its own area) above
+    /// this is split and flattened again, within the split-depth limit; 0 turns it off.
+    pub max_chart_stretch: f64,
+}
+
+impl Default for ParamConfig {
+    fn default() -> Self {
+        ParamConfig {
+            max_chart_stretch: 1.05,
+        }
+    }
+}
+
+/// Sander L2 stretch of one chart's map, the chart normalised to its own area.
+pub fn chart_stretch(surface: &Surface, chart: &ChartMesh, uv: &[[f64; 2]]) -> f64 {
+    let pos = chart_positions(surface, chart);
+    let xyz: Vec<[[f64; 3]; 3]> = chart
+        .faces
+        .iter()
+        .map(|f| f.map(|v| pos[v as usize]))
+        .collect();
+    let t: Vec<[[f64; 2]; 3]> = chart
+        .faces
+        .iter()
+        .map(|f| f.map(|v| uv[v as usize]))
+        .collect();
+    crate::metrics::distortion(&xyz, &t, &vec![0; chart.faces.len()])
+        .stretch_l2
+        .unwrap_or(f64::INFINITY)
+}
 
 /// Why a chart could not be flattened.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -104,6 +139,7 @@ pub fn chart_positions(surface: &Surface, chart: &ChartMesh) -> Vec<[f64; 3]> {
 struct Attempt {
     uv: Vec<[f64; 2]>,
     check: ChartCheck,
+    stretch: f64,
 }
 
 fn attempt(surface: &Surface, chart: &ChartMesh, method: Method) -> Option<Attempt> {
@@ -115,7 +151,12 @@ fn attempt(surface: &Surface, chart: &ChartMesh, method: Method) -> Option<Attem
     }
     .ok()?;
     let check = validate::check_chart(&chart.faces, &uv, &boundary);
-    Some(Attempt { uv, check })
+    let stretch = if check.is_valid() {
+        chart_stretch(surface, chart, &uv)
+    } else {
+        f64::INFINITY
+    };
+    Some(Attempt { uv, check, stretch })
 }
 
 /// Flattens every chart (see the module docs).
@@ -125,7 +166,13 @@ pub fn flatten(
     topo: &Topology,
     charts: &Charts,
     seg_cfg: &SegmentConfig,
+    cfg: &ParamConfig,
 ) -> Result<Flattened, ParamError> {
+    let limit = if cfg.max_chart_stretch > 0.0 {
+        cfg.max_chart_stretch
+    } else {
+        f64::INFINITY
+    };
     let geom = segment::FaceGeom::new(mesh, surface, topo, seg_cfg);
     let initial = cut::connected_charts(&topo.twin, charts);
     let initial_count = initial.count as usize;
@@ -142,20 +189,26 @@ pub fn flatten(
             .collect();
         let mut split_any = false;
         for (ci, r) in results.iter().enumerate() {
-            if r.is_some() {
+            // Valid and within the stretch limit: done. Valid but stretched: split while the
+            // depth allows, else keep it (LSCM beats the fallback on distortion).
+            let stretched = r.as_ref().is_some_and(|a| a.stretch > limit);
+            if r.is_some() && !stretched {
                 continue;
             }
             let ch = &c.charts[ci];
-            for &f in &ch.face_surface {
-                repaired_initial[initial.face_chart[f as usize] as usize] = true;
-            }
             let d = ch
                 .face_surface
                 .iter()
                 .map(|&f| depth[f as usize])
                 .max()
                 .unwrap_or(0);
-            if d < MAX_SPLIT_DEPTH && ch.face_surface.len() > 1 {
+            let can_split = d < MAX_SPLIT_DEPTH && ch.face_surface.len() > 1;
+            if can_split || r.is_none() {
+                for &f in &ch.face_surface {
+                    repaired_initial[initial.face_chart[f as usize] as usize] = true;
+                }
+            }
+            if can_split {
                 segment::split_faces(&geom, &topo.twin, &mut labels, &ch.face_surface);
                 for &f in &ch.face_surface {
                     depth[f as usize] = d + 1;

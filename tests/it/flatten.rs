@@ -14,7 +14,7 @@ pub fn flatten_asset(a: &unfold::mesh::Asset) -> (Surface, CleanupReport, Flatte
     let t = Topology::build(&s.faces, s.positions.len()).unwrap();
     let cfg = SegmentConfig::default();
     let charts = segment::segment(&a.mesh, &s, &t, &cfg);
-    let flat = param::flatten(&a.mesh, &s, &t, &charts, &cfg)
+    let flat = param::flatten(&a.mesh, &s, &t, &charts, &cfg, &Default::default())
         .unwrap_or_else(|e| panic!("{}: {e}", a.path.display()));
     (s, r, flat)
 }
@@ -58,7 +58,7 @@ fn every_corpus_mesh_and_sample_flattens_without_flips_or_boundary_crossings() {
         }
         // Repair adds at most a few charts per repaired chart.
         assert!(
-            flat.added_charts <= 4 * flat.repaired_charts.max(1),
+            flat.added_charts <= 6 * flat.repaired_charts,
             "{}: {} charts added for {} repaired",
             p.display(),
             flat.added_charts,
@@ -180,4 +180,187 @@ fn read_obj_f64(path: &Path) -> Triangles {
         }
     }
     (xyz, uv)
+}
+
+/// `unfold unwrap` end to end, judged by the independent checker: no flips, no overlaps, no
+/// padding violations, every UV in [0,1]², every chart a disk; and the report's distortion is
+/// the checker's.
+#[test]
+fn unwrap_outputs_pass_the_independent_checker() {
+    let py = eval_python();
+    let tool = meshes_dir().join("../tools/atlas_eval.py");
+    let dir = temp_dir("unwrap-eval");
+    for name in [
+        "suzanne.obj",
+        "teapot.obj",
+        "xatlas-edge-cases/gazebo.obj",
+        "fandisk.obj",
+    ] {
+        let src = corpus(name);
+        let out = dir.join("out.obj");
+        let rep = dir.join("report.json");
+        let o = unfold(&[
+            "unwrap",
+            src.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--report",
+            rep.to_str().unwrap(),
+        ]);
+        assert_eq!(
+            o.status.code(),
+            Some(0),
+            "{name}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        let e = std::process::Command::new(&py)
+            .args([tool.as_os_str(), src.as_os_str(), out.as_os_str()])
+            .args(["--resolution", "1024", "--padding", "2"])
+            .output()
+            .unwrap();
+        assert!(e.status.success(), "{}", String::from_utf8_lossy(&e.stderr));
+        let ev: serde_json::Value = serde_json::from_slice(&e.stdout).unwrap();
+        let find = |k: &str| -> serde_json::Value {
+            if !ev[k].is_null() {
+                return ev[k].clone();
+            }
+            ev.as_object()
+                .unwrap()
+                .values()
+                .find_map(|v| v.get(k).cloned())
+                .unwrap_or_else(|| panic!("{name}: {k} missing in {ev}"))
+        };
+        for k in [
+            "flipped_faces",
+            "overlapping_face_pairs",
+            "padding_violations",
+            "out_of_bounds_uvs",
+            "non_disk_charts",
+        ] {
+            assert_eq!(find(k), 0, "{name}: {k}");
+        }
+        let r: serde_json::Value = serde_json::from_slice(&std::fs::read(&rep).unwrap()).unwrap();
+        assert_eq!(r["distortion"]["flipped_faces"], 0);
+        // The report measures f32 UVs in memory; the checker reads their decimal text. Both
+        // round the same values, so they agree far below any meaningful difference (values near
+        // zero, as on the boxy gazebo, are rounding noise themselves: hence the absolute term).
+        for k in [
+            "stretch_l2",
+            "stretch_l2_per_chart",
+            "conformal_mean",
+            "seed_l2_area",
+            "seed_l2_angle",
+        ] {
+            let (a, b) = (
+                r["distortion"][k].as_f64().unwrap(),
+                find(k).as_f64().unwrap(),
+            );
+            assert!(
+                (a - b).abs() <= 1e-4 * b.abs() + 1e-5,
+                "{name}: {k} report {a} checker {b}"
+            );
+        }
+    }
+}
+
+#[test]
+fn unwrap_to_glb_keeps_every_face_and_puts_uvs_in_the_unit_square() {
+    let dir = temp_dir("unwrap-glb");
+    let src = corpus("damaged-helmet/DamagedHelmet.gltf");
+    let out = dir.join("helmet.glb");
+    let o = unfold(&[
+        "unwrap",
+        src.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--resolution",
+        "2048",
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let a = load(&src);
+    let b = load(&out);
+    assert_eq!(b.mesh.faces.len(), a.mesh.faces.len());
+    let uv = &b.mesh.uv_sets[0];
+    assert!(
+        uv.iter()
+            .all(|t| (0.0..=1.0).contains(&t[0]) && (0.0..=1.0).contains(&t[1]))
+    );
+    for (fa, fb) in a.mesh.faces.iter().zip(&b.mesh.faces) {
+        for k in 0..3 {
+            assert_eq!(
+                a.mesh.positions[fa[k] as usize],
+                b.mesh.positions[fb[k] as usize]
+            );
+        }
+    }
+}
+
+#[test]
+fn a_chart_that_lscm_folds_is_caught_and_repaired() {
+    // A narrow helical ramp of 2.6 turns with a small pitch: intrinsically almost a flat
+    // annulus sector of 2.6 × 360°, so any conformal flattening laps over itself. Validation
+    // must catch it and repair must leave valid charts.
+    let mut m = unfold::mesh::Mesh::default();
+    let turns = 2.6;
+    let n = 160;
+    for i in 0..=n {
+        let t = i as f64 / n as f64 * turns * std::f64::consts::TAU;
+        for w in [1.0, 1.3] {
+            m.positions.push([w * t.cos(), w * t.sin(), 0.05 * t]);
+        }
+    }
+    for i in 0..n as u32 {
+        let (a, b, c, d) = (2 * i, 2 * i + 1, 2 * i + 2, 2 * i + 3);
+        m.faces.push([a, c, b]);
+        m.faces.push([b, c, d]);
+    }
+    m.face_material = vec![0; m.faces.len()];
+    m.face_group = vec![0; m.faces.len()];
+    m.materials = vec![String::new()];
+    m.groups = vec![String::new()];
+    let asset = unfold::mesh::Asset {
+        path: "spiral.obj".into(),
+        mesh: m,
+        origin: unfold::mesh::Origin::Obj(Default::default()),
+    };
+    let (s, _, t) = clean_and_build(&asset);
+    let one = unfold::segment::Charts {
+        face_chart: vec![0; s.faces.len()],
+        count: 1,
+    };
+    let c = unfold::cut::cut(&s, &t, &one).unwrap();
+    let ch = &c.charts[0];
+    let pos = param::chart_positions(&s, ch);
+    let b = param::boundary_loop(ch);
+    let raw = param::lscm::lscm(&pos, &ch.faces, &b).unwrap();
+    let check = unfold::validate::check_chart(&ch.faces, &raw, &b);
+    assert!(
+        !check.is_valid(),
+        "the construction no longer folds under LSCM: {check:?}"
+    );
+    let flat = param::flatten(
+        &asset.mesh,
+        &s,
+        &t,
+        &one,
+        &SegmentConfig::default(),
+        &Default::default(),
+    )
+    .unwrap();
+    assert!(flat.checks.iter().all(|c| c.is_valid()));
+    assert!(flat.repaired_charts == 1 && flat.cut.charts.len() > 1);
+    assert!(
+        flat.cut.charts.len() <= 8,
+        "{} charts",
+        flat.cut.charts.len()
+    );
+    assert!(
+        flat.method.iter().all(|&m| m == param::Method::Lscm),
+        "LSCM pieces, no fallback"
+    );
 }
