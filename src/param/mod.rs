@@ -136,6 +136,7 @@ pub fn chart_positions(surface: &Surface, chart: &ChartMesh) -> Vec<[f64; 3]> {
         .collect()
 }
 
+#[derive(Clone)]
 struct Attempt {
     uv: Vec<[f64; 2]>,
     check: ChartCheck,
@@ -179,14 +180,26 @@ pub fn flatten(
     let mut labels = initial.clone();
     let mut depth = vec![0u32; surface.faces.len()];
     let mut repaired_initial = vec![false; initial_count];
+    let mut cache: crate::hash::FastMap<Vec<u32>, Option<Attempt>> =
+        crate::hash::FastMap::default();
     loop {
         let c = cut::cut(surface, topo, &labels)?;
         labels = cut::connected_charts(&topo.twin, &labels);
+        // Charts a previous round already flattened (same faces, hence the same cut) are
+        // not solved again: repair rounds only pay for the pieces they changed.
         let results: Vec<Option<Attempt>> = c
             .charts
             .par_iter()
-            .map(|ch| attempt(surface, ch, Method::Lscm).filter(|a| a.check.is_valid()))
+            .map(|ch| match cache.get(&ch.face_surface) {
+                Some(a) => a.clone(),
+                None => attempt(surface, ch, Method::Lscm).filter(|a| a.check.is_valid()),
+            })
             .collect();
+        for (ch, r) in c.charts.iter().zip(&results) {
+            cache
+                .entry(ch.face_surface.clone())
+                .or_insert_with(|| r.clone());
+        }
         let mut split_any = false;
         for (ci, r) in results.iter().enumerate() {
             // Valid and within the stretch limit: done. Valid but stretched: split while the
