@@ -50,7 +50,7 @@ pub fn lscm(
         return Ok(uv);
     }
     let m = nfree as usize;
-    let mut trip: Vec<Triplet<usize, usize, f64>> = Vec::with_capacity(faces.len() * 36);
+    let mut trip: Vec<Triplet<usize, usize, f64>> = Vec::with_capacity(faces.len() * 21);
     let mut rhs = vec![0.0f64; 2 * m];
     for f in faces {
         let p = f.map(|v| positions[v as usize]);
@@ -85,17 +85,38 @@ pub fn lscm(
                 .map(|(_, p)| p[c as usize])
                 .unwrap_or(0.0)
         };
+        // Local 6×6 block rowsᵀ·rows; only the lower triangle (global row ≥ column) is
+        // stored, which is all the Cholesky factorisation reads: a third of the triplets.
+        let vars: [(u32, u8); 6] = [0, 1, 2, 3, 4, 5].map(|i| (f[i / 2], (i % 2) as u8));
+        let coef = |row: &[(u32, u8, f64); 6], i: usize| {
+            let (v, c) = vars[i];
+            row.iter()
+                .find(|e| e.0 == v && e.1 == c)
+                .map_or(0.0, |e| e.2)
+        };
+        let mut local = [[0.0f64; 6]; 6];
         for row in &rows {
-            for &(vi, ci, ai) in row {
-                if free[vi as usize] == u32::MAX {
-                    continue;
+            let r: [f64; 6] = std::array::from_fn(|i| coef(row, i));
+            for (i, li) in local.iter_mut().enumerate() {
+                for (j, lij) in li.iter_mut().enumerate() {
+                    *lij += r[i] * r[j];
                 }
-                let r = col(vi, ci);
-                for &(vj, cj, aj) in row {
-                    if free[vj as usize] == u32::MAX {
-                        rhs[r] -= ai * aj * pin_value(vj, cj);
-                    } else {
-                        trip.push(Triplet::new(r, col(vj, cj), ai * aj));
+            }
+        }
+        for i in 0..6 {
+            let (vi, ci) = vars[i];
+            if free[vi as usize] == u32::MAX {
+                continue;
+            }
+            let gi = col(vi, ci);
+            for j in 0..6 {
+                let (vj, cj) = vars[j];
+                if free[vj as usize] == u32::MAX {
+                    rhs[gi] -= local[i][j] * pin_value(vj, cj);
+                } else {
+                    let gj = col(vj, cj);
+                    if gi >= gj {
+                        trip.push(Triplet::new(gi, gj, local[i][j]));
                     }
                 }
             }
