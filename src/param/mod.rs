@@ -474,4 +474,77 @@ mod tests {
         let uv = convex::mean_value(&pos, &faces, &boundary).unwrap();
         assert!(validate::check_chart(&faces, &uv, &boundary).is_valid());
     }
+
+    /// A (u, v)-grid surface with its boundary loop, counter-clockwise in (u, v).
+    fn grid_surface(
+        n: u32,
+        f: impl Fn(f64, f64) -> [f64; 3],
+    ) -> (Vec<[f64; 3]>, Vec<[u32; 3]>, Vec<u32>) {
+        let mut pos = Vec::new();
+        for j in 0..=n {
+            for i in 0..=n {
+                pos.push(f(i as f64 / n as f64, j as f64 / n as f64));
+            }
+        }
+        let id = |i: u32, j: u32| j * (n + 1) + i;
+        let mut faces = Vec::new();
+        for j in 0..n {
+            for i in 0..n {
+                faces.push([id(i, j), id(i + 1, j), id(i + 1, j + 1)]);
+                faces.push([id(i, j), id(i + 1, j + 1), id(i, j + 1)]);
+            }
+        }
+        let mut b = Vec::new();
+        for i in 0..n {
+            b.push(id(i, 0));
+        }
+        for j in 0..n {
+            b.push(id(n, j));
+        }
+        for i in (1..=n).rev() {
+            b.push(id(i, n));
+        }
+        for j in (1..=n).rev() {
+            b.push(id(0, j));
+        }
+        (pos, faces, b)
+    }
+
+    #[test]
+    fn lscm_unrolls_a_cylinder_patch_isometrically() {
+        // Developable: the conformal map is an isometry up to the discretisation of the chords.
+        let (pos, faces, b) = grid_surface(24, |u, v| {
+            let a = u * 2.5;
+            [a.cos(), a.sin(), 2.0 * v]
+        });
+        let uv = lscm::lscm(&pos, &faces, &b).unwrap();
+        let d = stretch_and_conformal(&pos, &faces, &uv);
+        assert!(d.conformal_max.unwrap() < 1.0 + 1e-9, "{d:?}");
+        assert!(d.stretch_l2.unwrap() < 1.0 + 1e-9, "{d:?}");
+    }
+
+    #[test]
+    fn lscm_maps_a_spherical_cap_near_conformally_with_area_distortion() {
+        // A cap of the unit sphere (a gnomonic grid over ±67°): a smooth conformal map exists,
+        // so LSCM's discrete conformal error must shrink under refinement, while area cannot be
+        // preserved at all.
+        let cap = |n: u32| {
+            let (pos, faces, b) = grid_surface(n, |u, v| {
+                let (x, y) = (((u - 0.5) * 2.4).tan(), ((v - 0.5) * 2.4).tan());
+                let l = (1.0 + x * x + y * y).sqrt();
+                [x / l, y / l, 1.0 / l]
+            });
+            let uv = lscm::lscm(&pos, &faces, &b).unwrap();
+            assert!(validate::check_chart(&faces, &uv, &b).is_valid());
+            stretch_and_conformal(&pos, &faces, &uv)
+        };
+        let (coarse, fine) = (cap(16), cap(32));
+        let (ec, ef) = (
+            coarse.conformal_mean.unwrap() - 1.0,
+            fine.conformal_mean.unwrap() - 1.0,
+        );
+        assert!(ef < 0.03 && ef < 0.7 * ec, "conformal error {ec} -> {ef}");
+        assert!(fine.area_l2.unwrap() > 0.03, "{fine:?}");
+        assert!(fine.angle_l2.unwrap() < 1e-3, "{fine:?}");
+    }
 }

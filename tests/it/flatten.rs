@@ -364,3 +364,29 @@ fn a_chart_that_lscm_folds_is_caught_and_repaired() {
         "LSCM pieces, no fallback"
     );
 }
+
+#[test]
+fn unwrap_output_is_byte_identical_for_any_thread_count() {
+    let dir = temp_dir("threads");
+    let src = corpus("spot.obj");
+    let mut outputs = Vec::new();
+    for threads in ["1", "2", "3"] {
+        let out = dir.join(format!("spot-{threads}.glb"));
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_unfold"))
+            .env("RAYON_NUM_THREADS", threads)
+            .args(["unwrap", src.to_str().unwrap(), "-o", out.to_str().unwrap()])
+            .output()
+            .unwrap();
+        assert_eq!(
+            o.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        outputs.push(std::fs::read(&out).unwrap());
+    }
+    assert!(
+        outputs.windows(2).all(|w| w[0] == w[1]),
+        "outputs differ between thread counts"
+    );
+}
