@@ -130,6 +130,10 @@ fn run(cli: Cli) -> Result<()> {
                 );
             }
             let asset = mesh::load(&mesh)?;
+            if let Some(dir) = output.parent().filter(|d| !d.as_os_str().is_empty()) {
+                std::fs::create_dir_all(dir)
+                    .with_context(|| format!("{}: cannot create output folder", dir.display()))?;
+            }
             let done = unfold::pipeline::unwrap(&asset, &cfg)
                 .with_context(|| format!("{}", mesh.display()))?;
             let opts = mesh::WriteOptions {
