@@ -116,6 +116,13 @@ impl Config {
                 "must be 0 (off) or at least 1 (Sander stretch is never below 1)",
             ));
         }
+        let e = self.param.angle_area_weight;
+        if !(0.0..=1.0).contains(&e) {
+            return Err(invalid(
+                "param.angle_area_weight",
+                "must be between 0 and 1",
+            ));
+        }
         if self.pack.resolution == 0 || self.pack.resolution > 65536 {
             return Err(invalid(
                 "pack.resolution",

@@ -13,6 +13,7 @@
 
 pub mod convex;
 pub mod lscm;
+pub mod refine;
 
 use rayon::prelude::*;
 use serde::Serialize;
@@ -34,12 +35,19 @@ pub struct ParamConfig {
     /// A chart whose LSCM map has a Sander L2 stretch (chart normalised to its own area) above
     /// this is split and flattened again, within the split-depth limit; 0 turns it off.
     pub max_chart_stretch: f64,
+    /// ε of the distortion energy (eq. 9 of the seed paper): 1 weighs only angle
+    /// preservation, 0 only area preservation.
+    pub angle_area_weight: f64,
+    /// L-BFGS iterations of the distortion-energy refinement per chart; 0 keeps the LSCM map.
+    pub refine_iterations: u32,
 }
 
 impl Default for ParamConfig {
     fn default() -> Self {
         ParamConfig {
-            max_chart_stretch: 1.05,
+            max_chart_stretch: 1.1,
+            angle_area_weight: 0.98,
+            refine_iterations: 100,
         }
     }
 }
@@ -259,12 +267,39 @@ pub fn flatten(
                     });
                 }
             };
-            let mut a = a;
-            normalise(surface, &c.charts[ci], &mut a.uv);
             uv.push(a.uv);
             method.push(m);
             checks.push(a.check);
         }
+        // Scale to the 3D area, then (when enabled) minimise the distortion energy from there;
+        // a refined map that is not valid is dropped in favour of the one it started from.
+        let uv: Vec<Vec<[f64; 2]>> = c
+            .charts
+            .par_iter()
+            .zip(uv)
+            .map(|(ch, mut start)| {
+                normalise(surface, ch, &mut start);
+                if cfg.refine_iterations == 0 || ch.faces.len() < 2 {
+                    return start;
+                }
+                let pos = chart_positions(surface, ch);
+                let Some(mut r) = refine::refine(
+                    &pos,
+                    &ch.faces,
+                    &start,
+                    cfg.angle_area_weight,
+                    cfg.refine_iterations,
+                ) else {
+                    return start;
+                };
+                if validate::check_chart(&ch.faces, &r, &boundary_loop(ch)).is_valid() {
+                    normalise(surface, ch, &mut r);
+                    r
+                } else {
+                    start
+                }
+            })
+            .collect();
         let added = c.charts.len().saturating_sub(initial_count);
         return Ok(Flattened {
             charts: labels,

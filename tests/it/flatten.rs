@@ -390,3 +390,38 @@ fn unwrap_output_is_byte_identical_for_any_thread_count() {
         "outputs differ between thread counts"
     );
 }
+
+#[test]
+fn refinement_lowers_stretch_and_keeps_every_chart_valid() {
+    for name in ["spot.obj", "stanford-bunny.obj"] {
+        let a = load(&corpus(name));
+        let (s, _) = clean(&a.mesh, &CleanConfig::default()).unwrap();
+        let t = Topology::build(&s.faces, s.positions.len()).unwrap();
+        let seg = SegmentConfig::default();
+        let charts = segment::segment(&a.mesh, &s, &t, &seg);
+        let stretch = |cfg: &param::ParamConfig| {
+            let f = param::flatten(&a.mesh, &s, &t, &charts, &seg, cfg).unwrap();
+            assert!(f.checks.iter().all(|c| c.is_valid()));
+            let (mut num, mut den) = (0.0, 0.0);
+            for (c, ch) in f.cut.charts.iter().enumerate() {
+                assert!(
+                    unfold::validate::check_chart(&ch.faces, &f.uv[c], &param::boundary_loop(ch))
+                        .is_valid()
+                );
+                let area: f64 = ch.face_surface.len() as f64;
+                num += param::chart_stretch(&s, ch, &f.uv[c]).powi(2) * area;
+                den += area;
+            }
+            (num / den).sqrt()
+        };
+        let off = param::ParamConfig {
+            refine_iterations: 0,
+            ..Default::default()
+        };
+        let (before, after) = (stretch(&off), stretch(&param::ParamConfig::default()));
+        assert!(
+            after < before && after < 1.01,
+            "{name}: stretch {before} -> {after}"
+        );
+    }
+}

@@ -1,0 +1,307 @@
+//! Distortion-energy refinement: the seed paper's eq. (9) ("Parameterization of triangulated
+//! surface meshes based on constraints of distortion energy optimization"),
+//! E(T) = ε·|∂f/∂u + i ∂f/∂v|² + (1 − ε)·|det I − 1|², minimised from the LSCM (or convex)
+//! start with an injectivity-preserving solver.
+//!
+//! f maps a UV triangle onto its 3D triangle (in the triangle's own plane). With G the 2×2
+//! Jacobian of the inverse map (3D → UV, linear in the UVs) and D = det G:
+//! |f_u + i f_v|² = ((G₂₂ − G₁₁)² + (G₁₂ + G₂₁)²) / D² (zero exactly for similarities) and
+//! det I = det(J)² = 1 / D² (one exactly when area is kept). Each triangle's energy is weighted
+//! by its 3D area; ε trades angle against area preservation. Both terms grow without bound as
+//! D → 0, and the line search never lets any D reach 0: every step is capped at 90% of the
+//! first step at which some triangle would flip (a quadratic in the step length per
+//! triangle), so the map stays flip-free throughout. L-BFGS gives the directions.
+
+use crate::geom::{cross, dot, norm, normalize, sub};
+
+/// Per-triangle constants: the inverse of the triangle's local-frame edge matrix, its area.
+struct Tri {
+    v: [usize; 3],
+    /// P⁻¹ as [[α, β], [γ, δ]].
+    pinv: [[f64; 2]; 2],
+    area: f64,
+}
+
+fn setup(positions: &[[f64; 3]], faces: &[[u32; 3]]) -> Option<Vec<Tri>> {
+    faces
+        .iter()
+        .map(|f| {
+            let p = f.map(|v| positions[v as usize]);
+            let (e1, e2) = (sub(p[1], p[0]), sub(p[2], p[0]));
+            let n = cross(e1, e2);
+            let d = norm(n);
+            if d <= 0.0 {
+                return None;
+            }
+            let x = normalize(e1);
+            let y = normalize(cross(n, e1));
+            // P = [[x2 − x1, x3 − x1], [y2 − y1, y3 − y1]] in the local frame.
+            let m = [[dot(e1, x), dot(e2, x)], [dot(e1, y), dot(e2, y)]];
+            let det = m[0][0] * m[1][1] - m[0][1] * m[1][0];
+            if det.abs() <= 0.0 {
+                return None;
+            }
+            let pinv = [
+                [m[1][1] / det, -m[0][1] / det],
+                [-m[1][0] / det, m[0][0] / det],
+            ];
+            Some(Tri {
+                v: f.map(|v| v as usize),
+                pinv,
+                area: d / 2.0,
+            })
+        })
+        .collect()
+}
+
+/// G = Q P⁻¹ for one triangle, Q its UV edge matrix.
+fn jac(t: &Tri, uv: &[[f64; 2]]) -> [f64; 4] {
+    let [a, b, c] = t.v.map(|i| uv[i]);
+    let q = [[b[0] - a[0], c[0] - a[0]], [b[1] - a[1], c[1] - a[1]]];
+    let m = &t.pinv;
+    [
+        q[0][0] * m[0][0] + q[0][1] * m[1][0],
+        q[0][0] * m[0][1] + q[0][1] * m[1][1],
+        q[1][0] * m[0][0] + q[1][1] * m[1][0],
+        q[1][0] * m[0][1] + q[1][1] * m[1][1],
+    ]
+}
+
+/// Energy of one triangle and, when `grad` is given, its gradient added into it.
+fn tri_energy(t: &Tri, uv: &[[f64; 2]], eps: f64, grad: Option<&mut [[f64; 2]]>) -> f64 {
+    let [p, q, r, s] = jac(t, uv);
+    let d = p * s - q * r;
+    if d <= 0.0 {
+        return f64::INFINITY;
+    }
+    let n = (s - p).powi(2) + (q + r).powi(2);
+    let d2 = d * d;
+    let w = 1.0 / d2;
+    let e1 = n / d2;
+    let e2 = (w - 1.0).powi(2);
+    let e = t.area * (eps * e1 + (1.0 - eps) * e2);
+    if let Some(g) = grad {
+        // ∂E/∂(p, q, r, s).
+        let dd = [s, -r, -q, p];
+        let dn = [-2.0 * (s - p), 2.0 * (q + r), 2.0 * (q + r), 2.0 * (s - p)];
+        let mut de = [0.0; 4];
+        for k in 0..4 {
+            let d_e1 = dn[k] / d2 - 2.0 * n / (d2 * d) * dd[k];
+            let d_e2 = 2.0 * (w - 1.0) * (-2.0 / (d2 * d)) * dd[k];
+            de[k] = t.area * (eps * d_e1 + (1.0 - eps) * d_e2);
+        }
+        // (p, q) depend on u, (r, s) on v: ∂p/∂u₂ = α, ∂p/∂u₃ = γ, ∂q/∂u₂ = β, ∂q/∂u₃ = δ.
+        let m = &t.pinv;
+        for (comp, (dx, dy)) in [(0usize, (de[0], de[1])), (1, (de[2], de[3]))] {
+            let g2 = dx * m[0][0] + dy * m[0][1];
+            let g3 = dx * m[1][0] + dy * m[1][1];
+            g[t.v[1]][comp] += g2;
+            g[t.v[2]][comp] += g3;
+            g[t.v[0]][comp] -= g2 + g3;
+        }
+    }
+    e
+}
+
+fn energy(tris: &[Tri], uv: &[[f64; 2]], eps: f64) -> f64 {
+    tris.iter().map(|t| tri_energy(t, uv, eps, None)).sum()
+}
+
+fn gradient(tris: &[Tri], uv: &[[f64; 2]], eps: f64, g: &mut [[f64; 2]]) -> f64 {
+    g.iter_mut().for_each(|x| *x = [0.0; 2]);
+    tris.iter().map(|t| tri_energy(t, uv, eps, Some(g))).sum()
+}
+
+/// The largest step along `dir` before some triangle's orientation flips (∞ if none).
+fn max_step(tris: &[Tri], uv: &[[f64; 2]], dir: &[[f64; 2]]) -> f64 {
+    let mut best = f64::INFINITY;
+    for t in tris {
+        let [a, b, c] = t.v.map(|i| uv[i]);
+        let [da, db, dc] = t.v.map(|i| dir[i]);
+        // det(Q + s dQ) = A s² + B s + C, Q the UV edge matrix (orientation ∝ det Q).
+        let (q00, q01, q10, q11) = (b[0] - a[0], c[0] - a[0], b[1] - a[1], c[1] - a[1]);
+        let (d00, d01, d10, d11) = (db[0] - da[0], dc[0] - da[0], db[1] - da[1], dc[1] - da[1]);
+        let aa = d00 * d11 - d01 * d10;
+        let bb = q00 * d11 + d00 * q11 - q01 * d10 - d01 * q10;
+        let cc = q00 * q11 - q01 * q10;
+        let root = if aa.abs() < 1e-300 {
+            if bb < 0.0 { -cc / bb } else { f64::INFINITY }
+        } else {
+            let disc = bb * bb - 4.0 * aa * cc;
+            if disc < 0.0 {
+                f64::INFINITY
+            } else {
+                let sq = disc.sqrt();
+                let (r1, r2) = ((-bb - sq) / (2.0 * aa), (-bb + sq) / (2.0 * aa));
+                [r1, r2]
+                    .into_iter()
+                    .filter(|&r| r > 0.0)
+                    .fold(f64::INFINITY, f64::min)
+            }
+        };
+        best = best.min(root);
+    }
+    best
+}
+
+/// Minimises eq. (9) from `uv` (which must be flip-free and counter-clockwise) for at most
+/// `iterations` L-BFGS steps; returns the refined UVs, never worse in energy than the start.
+pub fn refine(
+    positions: &[[f64; 3]],
+    faces: &[[u32; 3]],
+    uv: &[[f64; 2]],
+    eps: f64,
+    iterations: u32,
+) -> Option<Vec<[f64; 2]>> {
+    let tris = setup(positions, faces)?;
+    let n = uv.len();
+    let mut x: Vec<[f64; 2]> = uv.to_vec();
+    let mut g = vec![[0.0; 2]; n];
+    let mut fx = gradient(&tris, &x, eps, &mut g);
+    if !fx.is_finite() {
+        return None;
+    }
+    const M: usize = 8;
+    let mut s_hist: Vec<Vec<[f64; 2]>> = Vec::new();
+    let mut y_hist: Vec<Vec<[f64; 2]>> = Vec::new();
+    let dotv = |a: &[[f64; 2]], b: &[[f64; 2]]| {
+        a.iter()
+            .zip(b)
+            .map(|(p, q)| p[0] * q[0] + p[1] * q[1])
+            .sum::<f64>()
+    };
+    let f0 = fx;
+    for _ in 0..iterations {
+        // Two-loop recursion for the L-BFGS direction.
+        let mut q: Vec<[f64; 2]> = g.clone();
+        let k = s_hist.len();
+        let mut alpha = vec![0.0; k];
+        for i in (0..k).rev() {
+            let rho = 1.0 / dotv(&y_hist[i], &s_hist[i]);
+            alpha[i] = rho * dotv(&s_hist[i], &q);
+            for (qj, yj) in q.iter_mut().zip(&y_hist[i]) {
+                qj[0] -= alpha[i] * yj[0];
+                qj[1] -= alpha[i] * yj[1];
+            }
+        }
+        if k > 0 {
+            let gamma = dotv(&s_hist[k - 1], &y_hist[k - 1]) / dotv(&y_hist[k - 1], &y_hist[k - 1]);
+            q.iter_mut().for_each(|v| *v = [v[0] * gamma, v[1] * gamma]);
+        } else {
+            let gn = dotv(&g, &g).sqrt().max(1e-300);
+            q.iter_mut().for_each(|v| *v = [v[0] / gn, v[1] / gn]);
+        }
+        for i in 0..k {
+            let rho = 1.0 / dotv(&y_hist[i], &s_hist[i]);
+            let beta = rho * dotv(&y_hist[i], &q);
+            for (qj, sj) in q.iter_mut().zip(&s_hist[i]) {
+                qj[0] += sj[0] * (alpha[i] - beta);
+                qj[1] += sj[1] * (alpha[i] - beta);
+            }
+        }
+        let dir: Vec<[f64; 2]> = q.iter().map(|v| [-v[0], -v[1]]).collect();
+        let slope = dotv(&g, &dir);
+        if slope >= 0.0 {
+            // Not a descent direction: restart from steepest descent.
+            s_hist.clear();
+            y_hist.clear();
+            continue;
+        }
+        // Step: at most 90% of the way to the first flip, then Armijo backtracking.
+        let mut step = (0.9 * max_step(&tris, &x, &dir)).min(1.0);
+        let mut accepted = None;
+        for _ in 0..30 {
+            let trial: Vec<[f64; 2]> = x
+                .iter()
+                .zip(&dir)
+                .map(|(p, d)| [p[0] + step * d[0], p[1] + step * d[1]])
+                .collect();
+            let ft = energy(&tris, &trial, eps);
+            if ft.is_finite() && ft <= fx + 1e-4 * step * slope {
+                accepted = Some((trial, ft));
+                break;
+            }
+            step *= 0.5;
+        }
+        let Some((xn, _)) = accepted else {
+            break;
+        };
+        let mut gn = vec![[0.0; 2]; n];
+        let fn_ = gradient(&tris, &xn, eps, &mut gn);
+        let s: Vec<[f64; 2]> = xn
+            .iter()
+            .zip(&x)
+            .map(|(a, b)| [a[0] - b[0], a[1] - b[1]])
+            .collect();
+        let y: Vec<[f64; 2]> = gn
+            .iter()
+            .zip(&g)
+            .map(|(a, b)| [a[0] - b[0], a[1] - b[1]])
+            .collect();
+        let converged = (fx - fn_).abs() <= 1e-9 * fx.abs().max(1e-300);
+        if dotv(&s, &y) > 1e-300 {
+            if s_hist.len() == M {
+                s_hist.remove(0);
+                y_hist.remove(0);
+            }
+            s_hist.push(s);
+            y_hist.push(y);
+        }
+        x = xn;
+        g = gn;
+        fx = fn_;
+        if converged {
+            break;
+        }
+    }
+    (fx <= f0).then_some(x)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn gradient_matches_finite_differences() {
+        let pos = [
+            [0.0, 0.0, 0.0],
+            [1.0, 0.1, 0.2],
+            [0.2, 1.0, 0.4],
+            [1.1, 1.2, -0.3],
+        ];
+        let faces = [[0, 1, 2], [1, 3, 2]];
+        let uv = [[0.0, 0.0], [0.9, 0.1], [0.1, 1.1], [1.0, 1.3]];
+        let tris = setup(&pos, &faces).unwrap();
+        for eps in [0.0, 0.5, 1.0] {
+            let mut g = vec![[0.0; 2]; 4];
+            gradient(&tris, &uv, eps, &mut g);
+            for v in 0..4 {
+                for c in 0..2 {
+                    let h = 1e-6;
+                    let (mut a, mut b) = (uv, uv);
+                    a[v][c] += h;
+                    b[v][c] -= h;
+                    let fd = (energy(&tris, &a, eps) - energy(&tris, &b, eps)) / (2.0 * h);
+                    assert!(
+                        (fd - g[v][c]).abs() < 1e-5 * fd.abs().max(1.0),
+                        "eps {eps} v{v} c{c}: {fd} vs {}",
+                        g[v][c]
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn an_isometric_map_is_a_minimum_and_stays_put() {
+        let pos = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]];
+        let faces = [[0, 1, 2]];
+        let uv = [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]];
+        let tris = setup(&pos, &faces).unwrap();
+        assert!(energy(&tris, &uv, 0.5) < 1e-24);
+        let r = refine(&pos, &faces, &uv, 0.5, 10).unwrap();
+        for (a, b) in r.iter().zip(&uv) {
+            assert!((a[0] - b[0]).abs() < 1e-12 && (a[1] - b[1]).abs() < 1e-12);
+        }
+    }
+}
