@@ -761,7 +761,7 @@ fn merge_charts(
     keys.sort_by_key(|e| e.0);
     for ((a, b), (len, blocked)) in keys {
         if !blocked {
-            let score = len / perimeter[a as usize].min(perimeter[b as usize]).max(1e-300);
+            let score = border_score(len, &perimeter, (a, b));
             heap.push((OrdF64(score), u32::MAX - a, u32::MAX - b));
         }
     }
@@ -782,7 +782,7 @@ fn merge_charts(
         if blocked {
             continue;
         }
-        let s = len / perimeter[a as usize].min(perimeter[b as usize]).max(1e-300);
+        let s = border_score(len, &perimeter, (a, b));
         if (s - score).abs() > 1e-12 * s.abs().max(1.0) {
             heap.push((OrdF64(s), u32::MAX - a, u32::MAX - b));
             continue;
@@ -831,16 +831,7 @@ fn merge_charts(
         parent[b as usize] = a;
         alive -= 1;
         // Move b's borders to a.
-        let bkeys: Vec<(u32, u32)> = {
-            let mut v: Vec<(u32, u32)> = shared
-                .keys()
-                .filter(|&&(x, y)| x == b || y == b)
-                .copied()
-                .collect();
-            v.sort_unstable();
-            v
-        };
-        for key in bkeys {
+        for key in borders_of(&shared, b) {
             let Some(val) = shared.remove(&key) else {
                 continue;
             };
@@ -853,30 +844,15 @@ fn merge_charts(
             e.0 += val.0;
             e.1 |= val.1;
             if !e.1 {
-                let s = e.0
-                    / perimeter[nk.0 as usize]
-                        .min(perimeter[nk.1 as usize])
-                        .max(1e-300);
+                let s = border_score(e.0, &perimeter, nk);
                 heap.push((OrdF64(s), u32::MAX - nk.0, u32::MAX - nk.1));
             }
         }
         // a's other borders changed score (its perimeter changed): re-push them.
-        let akeys: Vec<(u32, u32)> = {
-            let mut v: Vec<(u32, u32)> = shared
-                .keys()
-                .filter(|&&(x, y)| x == a || y == a)
-                .copied()
-                .collect();
-            v.sort_unstable();
-            v
-        };
-        for nk in akeys {
+        for nk in borders_of(&shared, a) {
             let e = shared[&nk];
             if !e.1 {
-                let s = e.0
-                    / perimeter[nk.0 as usize]
-                        .min(perimeter[nk.1 as usize])
-                        .max(1e-300);
+                let s = border_score(e.0, &perimeter, nk);
                 heap.push((OrdF64(s), u32::MAX - nk.0, u32::MAX - nk.1));
             }
         }
@@ -884,6 +860,22 @@ fn merge_charts(
     }
     // When a target must be reached, constraint borders and separate components may still
     // block it; nothing more can merge without crossing a constraint.
+}
+
+/// Merge priority of two charts: their shared border relative to the smaller perimeter.
+fn border_score(len: f64, perimeter: &[f64], (a, b): (u32, u32)) -> f64 {
+    len / perimeter[a as usize].min(perimeter[b as usize]).max(1e-300)
+}
+
+/// The chart pairs (sorted, so merging is deterministic) that involve chart `c`.
+fn borders_of(shared: &crate::hash::FastMap<(u32, u32), (f64, bool)>, c: u32) -> Vec<(u32, u32)> {
+    let mut v: Vec<(u32, u32)> = shared
+        .keys()
+        .filter(|&&(x, y)| x == c || y == c)
+        .copied()
+        .collect();
+    v.sort_unstable();
+    v
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -430,41 +430,15 @@ mod tests {
 
     /// A jittered planar grid in 3D, tilted out of the xy plane.
     fn tilted_grid(n: u32) -> (Vec<[f64; 3]>, Vec<[u32; 3]>, Vec<u32>) {
-        let mut pos = Vec::new();
-        for j in 0..=n {
-            for i in 0..=n {
-                let (x, y) = (
-                    i as f64
-                        + 0.3 * ((i * 7 + j * 3) % 5) as f64 / 5.0
-                            * f64::from(i > 0 && i < n && j > 0 && j < n),
-                    j as f64,
-                );
-                // Plane spanned by (1,0,1)/√2 and (0,1,0).
-                pos.push([x / 2f64.sqrt(), y, x / 2f64.sqrt()]);
-            }
-        }
-        let id = |i: u32, j: u32| j * (n + 1) + i;
-        let mut faces = Vec::new();
-        for j in 0..n {
-            for i in 0..n {
-                faces.push([id(i, j), id(i + 1, j), id(i + 1, j + 1)]);
-                faces.push([id(i, j), id(i + 1, j + 1), id(i, j + 1)]);
-            }
-        }
-        let mut boundary = Vec::new();
-        for i in 0..n {
-            boundary.push(id(i, 0));
-        }
-        for j in 0..n {
-            boundary.push(id(n, j));
-        }
-        for i in (1..=n).rev() {
-            boundary.push(id(i, n));
-        }
-        for j in (1..=n).rev() {
-            boundary.push(id(0, j));
-        }
-        (pos, faces, boundary)
+        let nf = n as f64;
+        grid_surface(n, |u, v| {
+            let (i, j) = ((u * nf).round() as u32, (v * nf).round() as u32);
+            let interior = i > 0 && i < n && j > 0 && j < n;
+            let jitter = 0.3 * ((i * 7 + j * 3) % 5) as f64 / 5.0 * f64::from(interior);
+            let (x, y) = (u * nf + jitter, v * nf);
+            // Plane spanned by (1,0,1)/√2 and (0,1,0).
+            [x / 2f64.sqrt(), y, x / 2f64.sqrt()]
+        })
     }
 
     fn stretch_and_conformal(

@@ -31,6 +31,17 @@ fn assert_same_corners(a: &Mesh, b: &Mesh, what: &str) {
     assert_eq!(a.face_material, b.face_material, "{what}: materials");
 }
 
+/// Writes the asset back unchanged.
+fn write_identity(path: &std::path::Path, a: &unfold::mesh::Asset) {
+    mesh::write(
+        path,
+        a,
+        &OutputMesh::identity(&a.mesh),
+        WriteOptions::default(),
+    )
+    .unwrap();
+}
+
 #[test]
 fn obj_to_obj_keeps_positions_indices_and_attributes() {
     let dir = temp_dir("obj-obj");
@@ -42,13 +53,7 @@ fn obj_to_obj_keeps_positions_indices_and_attributes() {
     ] {
         let a = load(&corpus(name));
         let out = dir.join("out.obj");
-        mesh::write(
-            &out,
-            &a,
-            &OutputMesh::identity(&a.mesh),
-            WriteOptions::default(),
-        )
-        .unwrap();
+        write_identity(&out, &a);
         let b = load(&out);
         assert_same_corners(&a.mesh, &b.mesh, name);
         // The file's own position indexing is reproduced: same vertex count.
@@ -62,21 +67,9 @@ fn obj_text_round_trip_is_byte_stable() {
     let dir = temp_dir("obj-fixed");
     let a = load(&corpus("spot.obj"));
     let (p1, p2) = (dir.join("a.obj"), dir.join("b.obj"));
-    mesh::write(
-        &p1,
-        &a,
-        &OutputMesh::identity(&a.mesh),
-        WriteOptions::default(),
-    )
-    .unwrap();
+    write_identity(&p1, &a);
     let b = load(&p1);
-    mesh::write(
-        &p2,
-        &b,
-        &OutputMesh::identity(&b.mesh),
-        WriteOptions::default(),
-    )
-    .unwrap();
+    write_identity(&p2, &b);
     assert_eq!(std::fs::read(&p1).unwrap(), std::fs::read(&p2).unwrap());
 }
 
@@ -85,13 +78,7 @@ fn gltf_to_glb_keeps_geometry_attributes_and_embeds_textures() {
     let dir = temp_dir("gltf-glb");
     let a = load(&corpus("damaged-helmet/DamagedHelmet.gltf"));
     let out = dir.join("helmet.glb");
-    mesh::write(
-        &out,
-        &a,
-        &OutputMesh::identity(&a.mesh),
-        WriteOptions::default(),
-    )
-    .unwrap();
+    write_identity(&out, &a);
     let b = load(&out);
     assert_same_corners(&a.mesh, &b.mesh, "helmet glb");
     assert_eq!(a.mesh.tangents.is_some(), b.mesh.tangents.is_some());
@@ -126,13 +113,7 @@ fn gltf_to_gltf_in_another_folder_keeps_texture_references_valid() {
     std::fs::create_dir_all(&dir).unwrap();
     let a = load(&corpus("damaged-helmet/DamagedHelmet.gltf"));
     let out = dir.join("helmet.gltf");
-    mesh::write(
-        &out,
-        &a,
-        &OutputMesh::identity(&a.mesh),
-        WriteOptions::default(),
-    )
-    .unwrap();
+    write_identity(&out, &a);
     assert!(dir.join("helmet.bin").exists());
     let b = load(&out);
     assert_same_corners(&a.mesh, &b.mesh, "helmet gltf");
@@ -235,13 +216,7 @@ fn obj_to_glb_and_back_keeps_corners() {
     let a = load(&path);
     for ext in ["glb", "gltf"] {
         let out = dir.join(format!("crate.{ext}"));
-        mesh::write(
-            &out,
-            &a,
-            &OutputMesh::identity(&a.mesh),
-            WriteOptions::default(),
-        )
-        .unwrap();
+        write_identity(&out, &a);
         let b = load(&out);
         assert_eq!(b.mesh.faces.len(), a.mesh.faces.len());
         for (fa, fb) in a.mesh.faces.iter().zip(&b.mesh.faces) {
@@ -265,20 +240,8 @@ fn writes_are_atomic_and_leave_no_temporary_files() {
     let dir = temp_dir("atomic");
     let a = load(&corpus("cow.obj"));
     let out = dir.join("cow.glb");
-    mesh::write(
-        &out,
-        &a,
-        &OutputMesh::identity(&a.mesh),
-        WriteOptions::default(),
-    )
-    .unwrap();
-    mesh::write(
-        &out,
-        &a,
-        &OutputMesh::identity(&a.mesh),
-        WriteOptions::default(),
-    )
-    .unwrap();
+    write_identity(&out, &a);
+    write_identity(&out, &a);
     let names: Vec<String> = std::fs::read_dir(&dir)
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
