@@ -32,6 +32,19 @@ pub enum PipelineError {
     /// Packing failed.
     #[error(transparent)]
     Pack(#[from] PackError),
+    /// The packed atlas failed verification (a packer bug, reported instead of written).
+    #[error(
+        "packed atlas is invalid: {overlaps} overlapping triangle pairs, {out_of_bounds} UVs \
+         outside [0,1]², {flipped} flipped triangles"
+    )]
+    Verify {
+        /// Flipped triangles.
+        flipped: usize,
+        /// Overlapping UV triangle pairs.
+        overlaps: usize,
+        /// UVs outside the unit square.
+        out_of_bounds: usize,
+    },
 }
 
 /// What the unwrap did, for the report.
@@ -47,6 +60,8 @@ pub struct UnwrapSummary {
     pub fallback_charts: usize,
     /// Distortion of the packed atlas, as `atlas_eval.py` defines it.
     pub distortion: Distortion,
+    /// Overlapping UV triangle pairs in the output (verified zero).
+    pub overlapping_pairs: usize,
     /// Atlas side, texels.
     pub resolution: u32,
     /// Padding, texels.
@@ -111,6 +126,19 @@ pub fn unwrap(asset: &Asset, cfg: &Config) -> Result<Unwrapped, PipelineError> {
         .map(|&fi| chart_of_face[fi as usize])
         .collect();
     let distortion = metrics::distortion(&xyz, &tuv, &fchart);
+    // Verify what is written: the packer guarantees these, this proves it on every output.
+    let overlaps = crate::validate::overlapping_pairs(&tuv);
+    let out_of_bounds = uv
+        .iter()
+        .filter(|t| !(0.0..=1.0).contains(&t[0]) || !(0.0..=1.0).contains(&t[1]))
+        .count();
+    if overlaps > 0 || out_of_bounds > 0 || distortion.flipped_faces > 0 {
+        return Err(PipelineError::Verify {
+            flipped: distortion.flipped_faces,
+            overlaps,
+            out_of_bounds,
+        });
+    }
     let chart_summary = crate::report::measure_cut(
         mesh,
         &surface,
@@ -132,6 +160,7 @@ pub fn unwrap(asset: &Asset, cfg: &Config) -> Result<Unwrapped, PipelineError> {
                 .filter(|&&m| m == Method::MeanValue)
                 .count(),
             distortion,
+            overlapping_pairs: overlaps,
             resolution: cfg.pack.resolution,
             padding: cfg.pack.padding,
             texels_per_unit: atlas.texels_per_unit,

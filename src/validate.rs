@@ -185,3 +185,102 @@ mod tests {
         assert!(!c.is_valid());
     }
 }
+
+/// Whether two UV triangles' interiors overlap, decided with exact predicates. Touching along
+/// a shared edge or at a shared vertex is not an overlap.
+pub fn triangles_overlap(a: &[[f64; 2]; 3], b: &[[f64; 2]; 3]) -> bool {
+    let sign = |t: &[[f64; 2]; 3]| orient(t[0], t[1], t[2]).signum();
+    let (sa, sb) = (sign(a), sign(b));
+    if sa == 0.0 || sb == 0.0 {
+        return false;
+    }
+    let strictly_inside = |p: [f64; 2], t: &[[f64; 2]; 3], s: f64| {
+        (0..3).all(|i| orient(t[i], t[(i + 1) % 3], p) * s > 0.0)
+    };
+    for i in 0..3 {
+        let (p, q) = (a[i], a[(i + 1) % 3]);
+        for j in 0..3 {
+            let (r, s) = (b[j], b[(j + 1) % 3]);
+            if orient(p, q, r) * orient(p, q, s) < 0.0 && orient(r, s, p) * orient(r, s, q) < 0.0 {
+                return true;
+            }
+        }
+    }
+    let centroid = |t: &[[f64; 2]; 3]| {
+        [
+            (t[0][0] + t[1][0] + t[2][0]) / 3.0,
+            (t[0][1] + t[1][1] + t[2][1]) / 3.0,
+        ]
+    };
+    a.iter().any(|&p| strictly_inside(p, b, sb))
+        || b.iter().any(|&p| strictly_inside(p, a, sa))
+        || strictly_inside(centroid(a), b, sb)
+        || strictly_inside(centroid(b), a, sa)
+}
+
+/// Counts pairs of UV triangles whose interiors overlap, over a whole atlas (within and
+/// across charts). Candidates come from a uniform grid over the triangles' bounding boxes,
+/// so the cost is about linear for a valid atlas.
+pub fn overlapping_pairs(tris: &[[[f64; 2]; 3]]) -> usize {
+    let n = tris.len();
+    if n < 2 {
+        return 0;
+    }
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    for t in tris {
+        for p in t {
+            for k in 0..2 {
+                lo[k] = lo[k].min(p[k]);
+                hi[k] = hi[k].max(p[k]);
+            }
+        }
+    }
+    let side = (n as f64).sqrt().ceil().clamp(1.0, 2048.0) as usize;
+    let ext = [(hi[0] - lo[0]).max(1e-300), (hi[1] - lo[1]).max(1e-300)];
+    let cell = |x: f64, k: usize| (((x - lo[k]) / ext[k] * side as f64) as usize).min(side - 1);
+    let mut grid: Vec<Vec<u32>> = vec![Vec::new(); side * side];
+    let mut stamp = vec![usize::MAX; n];
+    let mut count = 0;
+    for (i, t) in tris.iter().enumerate() {
+        let bx = [0, 1].map(|k| {
+            let (mn, mx) = t
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+                    (a.min(p[k]), b.max(p[k]))
+                });
+            (cell(mn, k), cell(mx, k))
+        });
+        for x in bx[0].0..=bx[0].1 {
+            for y in bx[1].0..=bx[1].1 {
+                let bucket = &mut grid[y * side + x];
+                for &j in bucket.iter() {
+                    let j = j as usize;
+                    if stamp[j] != i {
+                        stamp[j] = i;
+                        count += usize::from(triangles_overlap(t, &tris[j]));
+                    }
+                }
+                bucket.push(i as u32);
+            }
+        }
+    }
+    count
+}
+
+#[cfg(test)]
+mod overlap_tests {
+    use super::*;
+
+    #[test]
+    fn neighbours_touch_but_stacked_triangles_overlap() {
+        let a = [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]];
+        let b = [[1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]; // shares an edge
+        let c = [[0.2, 0.2], [0.4, 0.2], [0.2, 0.4]]; // inside a
+        let d = [[0.5, -0.5], [1.5, 0.5], [0.5, 0.5]]; // crosses a's edges
+        assert!(!triangles_overlap(&a, &b));
+        assert!(triangles_overlap(&a, &c) && triangles_overlap(&c, &a));
+        assert!(triangles_overlap(&a, &d));
+        assert!(triangles_overlap(&a, &a));
+        assert_eq!(overlapping_pairs(&[a, b, c, d]), 3);
+    }
+}

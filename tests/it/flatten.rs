@@ -425,3 +425,40 @@ fn refinement_lowers_stretch_and_keeps_every_chart_valid() {
         );
     }
 }
+
+/// Our overlap counter against the checker's on an atlas that has overlaps: xatlas's own
+/// teapot (the checker finds 105 overlapping pairs there).
+#[test]
+fn overlap_counter_finds_what_the_checker_finds_on_an_overlapping_atlas() {
+    let py = eval_python();
+    let tools = meshes_dir().join("../tools");
+    let dir = temp_dir("xatlas-overlap");
+    let out = dir.join("teapot-xatlas.obj");
+    let o = std::process::Command::new(&py)
+        .arg(tools.join("xatlas_run.py"))
+        .arg(corpus("teapot.obj"))
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (_, uv) = read_obj_f64(&out);
+    let ours = unfold::validate::overlapping_pairs(&uv);
+    let e = std::process::Command::new(&py)
+        .arg(tools.join("atlas_eval.py"))
+        .arg(corpus("teapot.obj"))
+        .arg(&out)
+        .output()
+        .unwrap();
+    let ev: serde_json::Value = serde_json::from_slice(&e.stdout).unwrap();
+    let theirs = ev["overlapping_face_pairs"]
+        .as_u64()
+        .or_else(|| {
+            ev.as_object()
+                .unwrap()
+                .values()
+                .find_map(|v| v.get("overlapping_face_pairs")?.as_u64())
+        })
+        .unwrap() as usize;
+    assert!(theirs > 0, "the reference atlas no longer overlaps");
+    assert_eq!(ours, theirs);
+}
