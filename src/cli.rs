@@ -141,15 +141,17 @@ fn run(cli: Cli) -> Result<()> {
             };
             mesh::write(&output, &asset, &done.mesh, opts)?;
             let s = &done.summary;
+            // Metrics are absent when no face has area (a mesh of degenerate faces only).
+            let f = |v: Option<f64>| v.map_or_else(|| "n/a".to_string(), |x| format!("{x:.4}"));
             println!(
-                "{} -> {}: {} charts, {} seam edges, stretch L2 {:.4} (per chart {:.4}), conformal {:.4}, {} flipped",
+                "{} -> {}: {} charts, {} seam edges, stretch L2 {} (per chart {}), conformal {}, {} flipped",
                 mesh.display(),
                 output.display(),
                 s.charts.charts,
                 s.charts.seam_edges,
-                s.distortion.stretch_l2.unwrap_or(f64::NAN),
-                s.distortion.stretch_l2_per_chart.unwrap_or(f64::NAN),
-                s.distortion.conformal_mean.unwrap_or(f64::NAN),
+                f(s.distortion.stretch_l2),
+                f(s.distortion.stretch_l2_per_chart),
+                f(s.distortion.conformal_mean),
                 s.distortion.flipped_faces
             );
             if let Some(rp) = report {
