@@ -60,7 +60,7 @@ fn lscm_only_100k(b: divan::Bencher) {
             (
                 unfold::param::chart_positions(&s, ch),
                 ch.faces.clone(),
-                unfold::param::boundary_loop(ch),
+                ch.boundary.clone(),
             )
         })
         .collect();

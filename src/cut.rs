@@ -29,6 +29,9 @@ pub struct ChartMesh {
     pub vertex_surface: Vec<u32>,
     /// Surface face per local face.
     pub face_surface: Vec<u32>,
+    /// The boundary loop as local vertex ids, in order (counter-clockwise with respect to the
+    /// faces' winding): known once cutting has proved the chart a disk.
+    pub boundary: Vec<u32>,
 }
 
 /// The cut surface: one disk per chart, and every seam.
@@ -205,11 +208,17 @@ fn cut_chart(
                 .map(|h| faces[h / 3] * 3 + (h % 3) as u32)
                 .map(|h| h.min(topo.twin[h as usize]))
                 .collect();
+            let boundary = t
+                .boundary_loop(0)
+                .iter()
+                .map(|&h| topology::endpoints(&lfaces, h).0)
+                .collect();
             return Ok((
                 ChartMesh {
                     faces: lfaces,
                     vertex_surface,
                     face_surface: faces.to_vec(),
+                    boundary,
                 },
                 cuts,
             ));

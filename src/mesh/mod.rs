@@ -47,6 +47,20 @@ pub struct Mesh {
 }
 
 impl Mesh {
+    /// A mesh of bare triangles: one unnamed material, one group named `group`, no attributes.
+    /// Procedural meshes and test fixtures start here.
+    pub fn from_triangles(positions: Vec<[f64; 3]>, faces: Vec<[u32; 3]>, group: &str) -> Mesh {
+        Mesh {
+            positions,
+            face_material: vec![0; faces.len()],
+            face_group: vec![0; faces.len()],
+            faces,
+            materials: vec![String::new()],
+            groups: vec![group.to_string()],
+            ..Mesh::default()
+        }
+    }
+
     /// Axis-aligned bounds of the finite positions, `None` when there are none.
     pub fn bounds(&self) -> Option<([f64; 3], [f64; 3])> {
         let mut lo = [f64::INFINITY; 3];

@@ -12,11 +12,13 @@ fn finish(mut m: Mesh, group: &str) -> Mesh {
     for p in &mut m.positions {
         *p = p.map(|c| (c * 1e6).round() / 1e6);
     }
-    m.face_material = vec![0; m.faces.len()];
-    m.face_group = vec![0; m.faces.len()];
-    m.materials = vec![String::new()];
-    m.groups = vec![group.to_string()];
-    m
+    Mesh {
+        normals: m.normals,
+        tangents: m.tangents,
+        uv_sets: m.uv_sets,
+        colors: m.colors,
+        ..Mesh::from_triangles(m.positions, m.faces, group)
+    }
 }
 
 /// A torus around the y axis: genus 1, closed. `major`/`minor` radii, `nu` segments around the

@@ -19,9 +19,10 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::cut::{self, ChartMesh, Cut, CutError};
+use crate::geom::{cross, norm, sub};
 use crate::mesh::Mesh;
 use crate::mesh::clean::Surface;
-use crate::mesh::topology::{Topology, endpoints};
+use crate::mesh::topology::Topology;
 use crate::segment::{self, Charts, SegmentConfig};
 use crate::validate::{self, ChartCheck};
 
@@ -123,18 +124,6 @@ pub struct Flattened {
     pub added_charts: usize,
 }
 
-/// The boundary loop of a disk chart as vertex ids, in order.
-pub fn boundary_loop(chart: &ChartMesh) -> Vec<u32> {
-    match Topology::build(&chart.faces, chart.vertex_surface.len()) {
-        Ok(t) if t.boundary_loop_count() > 0 => t
-            .boundary_loop(0)
-            .iter()
-            .map(|&h| endpoints(&chart.faces, h).0)
-            .collect(),
-        _ => Vec::new(),
-    }
-}
-
 /// A chart's vertex positions.
 pub fn chart_positions(surface: &Surface, chart: &ChartMesh) -> Vec<[f64; 3]> {
     chart
@@ -153,13 +142,12 @@ struct Attempt {
 
 fn attempt(surface: &Surface, chart: &ChartMesh, method: Method) -> Option<Attempt> {
     let pos = chart_positions(surface, chart);
-    let boundary = boundary_loop(chart);
     let uv = match method {
-        Method::Lscm => lscm::lscm(&pos, &chart.faces, &boundary),
-        Method::MeanValue => convex::mean_value(&pos, &chart.faces, &boundary),
+        Method::Lscm => lscm::lscm(&pos, &chart.faces, &chart.boundary),
+        Method::MeanValue => convex::mean_value(&pos, &chart.faces, &chart.boundary),
     }
     .ok()?;
-    let check = validate::check_chart(&chart.faces, &uv, &boundary);
+    let check = validate::check_chart(&chart.faces, &uv, &chart.boundary);
     let stretch = if check.is_valid() {
         chart_stretch(surface, chart, &uv)
     } else {
@@ -292,7 +280,7 @@ pub fn flatten(
                 ) else {
                     return start;
                 };
-                if validate::check_chart(&ch.faces, &r, &boundary_loop(ch)).is_valid() {
+                if validate::check_chart(&ch.faces, &r, &ch.boundary).is_valid() {
                     normalise(surface, ch, &mut r);
                     r
                 } else {
@@ -320,10 +308,7 @@ fn normalise(surface: &Surface, chart: &ChartMesh, uv: &mut [[f64; 2]]) {
     let (mut a3, mut auv) = (0.0, 0.0);
     for f in &chart.faces {
         let p = f.map(|v| pos[v as usize]);
-        a3 += crate::geom::norm(crate::geom::cross(
-            crate::geom::sub(p[1], p[0]),
-            crate::geom::sub(p[2], p[0]),
-        )) / 2.0;
+        a3 += norm(cross(sub(p[1], p[0]), sub(p[2], p[0]))) / 2.0;
         let t = f.map(|v| uv[v as usize]);
         auv += ((t[1][0] - t[0][0]) * (t[2][1] - t[0][1])
             - (t[1][1] - t[0][1]) * (t[2][0] - t[0][0]))
@@ -426,7 +411,6 @@ pub fn output_mesh(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::geom::{cross, norm, sub};
 
     /// A jittered planar grid in 3D, tilted out of the xy plane.
     fn tilted_grid(n: u32) -> (Vec<[f64; 3]>, Vec<[u32; 3]>, Vec<u32>) {

@@ -319,13 +319,9 @@ fn a_chart_that_lscm_folds_is_caught_and_repaired() {
         m.faces.push([a, c, b]);
         m.faces.push([b, c, d]);
     }
-    m.face_material = vec![0; m.faces.len()];
-    m.face_group = vec![0; m.faces.len()];
-    m.materials = vec![String::new()];
-    m.groups = vec![String::new()];
     let asset = unfold::mesh::Asset {
         path: "spiral.obj".into(),
-        mesh: m,
+        mesh: unfold::mesh::Mesh::from_triangles(m.positions, m.faces, ""),
         origin: unfold::mesh::Origin::Obj(Default::default()),
     };
     let (s, _, t) = clean_and_build(&asset);
@@ -336,9 +332,9 @@ fn a_chart_that_lscm_folds_is_caught_and_repaired() {
     let c = unfold::cut::cut(&s, &t, &one).unwrap();
     let ch = &c.charts[0];
     let pos = param::chart_positions(&s, ch);
-    let b = param::boundary_loop(ch);
-    let raw = param::lscm::lscm(&pos, &ch.faces, &b).unwrap();
-    let check = unfold::validate::check_chart(&ch.faces, &raw, &b);
+    let b = &ch.boundary;
+    let raw = param::lscm::lscm(&pos, &ch.faces, b).unwrap();
+    let check = unfold::validate::check_chart(&ch.faces, &raw, b);
     assert!(
         !check.is_valid(),
         "the construction no longer folds under LSCM: {check:?}"
@@ -405,8 +401,7 @@ fn refinement_lowers_stretch_and_keeps_every_chart_valid() {
             let (mut num, mut den) = (0.0, 0.0);
             for (c, ch) in f.cut.charts.iter().enumerate() {
                 assert!(
-                    unfold::validate::check_chart(&ch.faces, &f.uv[c], &param::boundary_loop(ch))
-                        .is_valid()
+                    unfold::validate::check_chart(&ch.faces, &f.uv[c], &ch.boundary).is_valid()
                 );
                 let area: f64 = ch.face_surface.len() as f64;
                 num += param::chart_stretch(&s, ch, &f.uv[c]).powi(2) * area;

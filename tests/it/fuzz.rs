@@ -68,15 +68,7 @@ proptest! {
             .map(|i| [(i % 3) as f64, (i / 3) as f64, ((i * 7) % 5) as f64 * 0.3])
             .collect();
         let faces: Vec<[u32; 3]> = faces.into_iter().map(|(a, b, c)| [a, b, c]).collect();
-        let mesh = Mesh {
-            positions,
-            face_material: vec![0; faces.len()],
-            face_group: vec![0; faces.len()],
-            faces,
-            materials: vec![String::new()],
-            groups: vec![String::new()],
-            ..Mesh::default()
-        };
+        let mesh = Mesh::from_triangles(positions, faces, "");
         let (s, r) = clean(&mesh, &CleanConfig::default()).unwrap();
         prop_assert_eq!(s.faces.len() + r.set_aside.len(), mesh.faces.len());
         let t = Topology::build(&s.faces, s.positions.len());
@@ -111,15 +103,7 @@ fn book_of_four_pages_on_one_edge_becomes_manifold() {
         [0, 2, 4],
         [0, 3, 5],
     ];
-    let mesh = Mesh {
-        positions,
-        face_material: vec![0; 6],
-        face_group: vec![0; 6],
-        faces,
-        materials: vec![String::new()],
-        groups: vec![String::new()],
-        ..Mesh::default()
-    };
+    let mesh = Mesh::from_triangles(positions, faces, "");
     let (s, r) = clean(&mesh, &CleanConfig::default()).unwrap();
     // Edge 0-1 has four pages; the closing faces also disagree in winding along 0-4.
     assert!(r.non_manifold_edges >= 1);
