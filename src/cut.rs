@@ -14,7 +14,7 @@
 
 use std::collections::BinaryHeap;
 
-use crate::geom::{dist2, norm, sub};
+use crate::geom::{MinDist, dist2, norm, sub};
 use crate::mesh::clean::Surface;
 use crate::mesh::topology::{self, NONE, Topology, TopologyError, fan_classes};
 use crate::segment::Charts;
@@ -249,21 +249,6 @@ fn cut_chart(
         euler: c0.map_or(0, |c| c.euler),
         loops: c0.map_or(0, |c| c.boundary_loops),
     })
-}
-
-/// Min-heap entry for Dijkstra: smallest distance first, ties to the smallest id.
-#[derive(PartialEq)]
-struct MinDist(f64, u32);
-impl Eq for MinDist {}
-impl Ord for MinDist {
-    fn cmp(&self, o: &Self) -> std::cmp::Ordering {
-        o.0.total_cmp(&self.0).then(o.1.cmp(&self.1))
-    }
-}
-impl PartialOrd for MinDist {
-    fn partial_cmp(&self, o: &Self) -> Option<std::cmp::Ordering> {
-        Some(self.cmp(o))
-    }
 }
 
 fn centroid(surface: &Surface, vs: &[u32], f: &[u32; 3]) -> [f64; 3] {

@@ -55,3 +55,18 @@ pub fn add_scaled(acc: &mut [f64; 3], v: [f64; 3], s: f64) {
         *a += x * s;
     }
 }
+
+/// Min-heap entry for Dijkstra: smallest distance first, ties to the smallest id.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MinDist(pub f64, pub u32);
+impl Eq for MinDist {}
+impl Ord for MinDist {
+    fn cmp(&self, o: &Self) -> std::cmp::Ordering {
+        o.0.total_cmp(&self.0).then(o.1.cmp(&self.1))
+    }
+}
+impl PartialOrd for MinDist {
+    fn partial_cmp(&self, o: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(o))
+    }
+}

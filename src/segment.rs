@@ -26,7 +26,7 @@ use std::collections::BinaryHeap;
 
 use serde::{Deserialize, Serialize};
 
-use crate::geom::{add_scaled, cross, dot, norm, norm2, sub};
+use crate::geom::{MinDist, add_scaled, cross, dot, norm, norm2, sub};
 use crate::mesh::Mesh;
 use crate::mesh::clean::Surface;
 use crate::mesh::topology::{NONE, Topology, endpoints};
@@ -970,11 +970,9 @@ pub fn split_faces(geom: &FaceGeom, twin: &[u32], charts: &mut Charts, faces: &[
         for (k, &s) in sources.iter().enumerate() {
             dist[s as usize] = 0.0;
             owner[s as usize] = k as u32;
-            heap.push((OrdF64(-0.0), u32::MAX - s));
+            heap.push(MinDist(0.0, s));
         }
-        while let Some((OrdF64(nd), is)) = heap.pop() {
-            let i = u32::MAX - is;
-            let d = -nd;
+        while let Some(MinDist(d, i)) = heap.pop() {
             if d > dist[i as usize] {
                 continue;
             }
@@ -993,7 +991,7 @@ pub fn split_faces(geom: &FaceGeom, twin: &[u32], charts: &mut Charts, faces: &[
                     if nd < dist[j as usize] {
                         dist[j as usize] = nd;
                         owner[j as usize] = owner[i as usize];
-                        heap.push((OrdF64(-nd), u32::MAX - j));
+                        heap.push(MinDist(nd, j));
                     }
                 }
             }
