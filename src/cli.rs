@@ -59,6 +59,9 @@ enum Command {
         /// Write a JSON report of charts, seams and distortion here.
         #[arg(long)]
         report: Option<PathBuf>,
+        /// Write a PNG of the atlas layout here (charts in colours, outlined).
+        #[arg(long)]
+        preview: Option<PathBuf>,
     },
     /// Write the procedurally generated sample meshes (torus, genus-2, cylinder, crate, spheres).
     Samples {
@@ -108,6 +111,7 @@ fn run(cli: Cli) -> Result<()> {
             padding,
             config,
             report,
+            preview,
         } => {
             let mut cfg = load_config(config.as_deref())?;
             if let Some(r) = resolution {
@@ -140,11 +144,21 @@ fn run(cli: Cli) -> Result<()> {
                 keep_original_uvs: cfg.output.keep_original_uvs,
             };
             mesh::write(&output, &asset, &done.mesh, opts)?;
+            if let Some(png) = &preview {
+                let img = unfold::preview::atlas_image(
+                    done.mesh.uv.as_deref().unwrap_or(&[]),
+                    &done.mesh.faces,
+                    &done.face_chart,
+                    cfg.pack.resolution,
+                    done.summary.pages,
+                );
+                unfold::preview::write_png(png, &img)?;
+            }
             let s = &done.summary;
             // Metrics are absent when no face has area (a mesh of degenerate faces only).
             let f = |v: Option<f64>| v.map_or_else(|| "n/a".to_string(), |x| format!("{x:.4}"));
             println!(
-                "{} -> {}: {} charts, {} seam edges, stretch L2 {} (per chart {}), conformal {}, {} flipped",
+                "{} -> {}: {} charts, {} seam edges, stretch L2 {} (per chart {}), conformal {}, {} flipped, utilization {:.3}",
                 mesh.display(),
                 output.display(),
                 s.charts.charts,
@@ -152,7 +166,8 @@ fn run(cli: Cli) -> Result<()> {
                 f(s.distortion.stretch_l2),
                 f(s.distortion.stretch_l2_per_chart),
                 f(s.distortion.conformal_mean),
-                s.distortion.flipped_faces
+                s.distortion.flipped_faces,
+                s.utilization
             );
             if let Some(rp) = report {
                 let rep = report::UnwrapReport {

@@ -20,7 +20,7 @@ pub struct Config {
     pub segment: crate::segment::SegmentConfig,
     /// `[param]`: flattening.
     pub param: crate::param::ParamConfig,
-    /// `[pack]`: atlas resolution and padding.
+    /// `[pack]`: atlas resolution, padding, rotations, density, pages, block alignment.
     pub pack: crate::pack::PackConfig,
     /// `[output]`: how meshes are written.
     pub output: OutputConfig,
@@ -134,6 +134,17 @@ impl Config {
                 "pack.padding",
                 "must be less than half the resolution",
             ));
+        }
+        if let Some(t) = self.pack.texels_per_unit
+            && !(t.is_finite() && t > 0.0)
+        {
+            return Err(invalid(
+                "pack.texels_per_unit",
+                "must be a positive number of texels per model unit",
+            ));
+        }
+        if self.pack.max_atlases == 0 {
+            return Err(invalid("pack.max_atlases", "must be at least 1"));
         }
         Ok(())
     }

@@ -7,12 +7,13 @@
 //!
 //! ```text
 //! file --mesh::load--> Asset(Mesh) --mesh::clean--> Surface --topology--> Topology
-//!      (segment -> cut -> param -> validate -> pack -> bake: later stages)
+//!      --segment--> charts --cut--> disks --param (+validate, repair)--> flat charts
+//!      --pack--> Atlas --pipeline::unwrap--> OutputMesh   (bake: a later stage)
 //!                          ... --mesh::write--> file
 //! ```
 //!
-//! Stages do no I/O; only [`mesh`] (reading/writing meshes), [`config`] and the binary touch
-//! the file system. See `ARCHITECTURE.md` for the invariants.
+//! Stages do no I/O; only [`mesh`] (reading/writing meshes), [`config`], [`preview`]'s PNG
+//! writer and the binary touch the file system. See `ARCHITECTURE.md` for the invariants.
 
 pub mod config;
 pub mod cut;
@@ -24,6 +25,7 @@ pub mod metrics;
 pub mod pack;
 pub mod param;
 pub mod pipeline;
+pub mod preview;
 pub mod report;
 pub mod segment;
 pub mod validate;

@@ -35,9 +35,12 @@ pub enum PipelineError {
     /// The packed atlas failed verification (a packer bug, reported instead of written).
     #[error(
         "packed atlas is invalid: {overlaps} overlapping triangle pairs, {out_of_bounds} UVs \
-         outside [0,1]², {flipped} flipped triangles"
+         outside the atlas, {flipped} flipped triangles, {padding_violations} chart pairs closer \
+         than the padding"
     )]
     Verify {
+        /// Chart pairs closer than the padding.
+        padding_violations: usize,
         /// Flipped triangles.
         flipped: usize,
         /// Overlapping UV triangle pairs.
@@ -50,6 +53,10 @@ pub enum PipelineError {
 /// What the unwrap did, for the report.
 #[derive(Debug, Clone, Serialize)]
 pub struct UnwrapSummary {
+    /// What cleanup changed.
+    pub cleanup: crate::mesh::clean::CleanupReport,
+    /// The cleaned surface's topology.
+    pub surface: crate::report::SurfaceSummary,
     /// Charts, seams and segmentation measures (after repair).
     pub charts: ChartSummary,
     /// Charts of the segmentation that needed repair (split or fallback).
@@ -62,6 +69,10 @@ pub struct UnwrapSummary {
     pub distortion: Distortion,
     /// Overlapping UV triangle pairs in the output (verified zero).
     pub overlapping_pairs: usize,
+    /// Fraction of the atlas's texels touched by chart triangles (padding not counted).
+    pub utilization: f64,
+    /// Atlas pages (one unless a fixed `texels_per_unit` overflows it).
+    pub pages: u32,
     /// Atlas side, texels.
     pub resolution: u32,
     /// Padding, texels.
@@ -79,6 +90,8 @@ pub struct Unwrapped {
     pub mesh: OutputMesh,
     /// Measures for the report.
     pub summary: UnwrapSummary,
+    /// Chart of each output face (for previews and baking).
+    pub face_chart: Vec<u32>,
 }
 
 /// Unwraps one asset with `cfg`.
@@ -92,14 +105,25 @@ pub fn unwrap(asset: &Asset, cfg: &Config) -> Result<Unwrapped, PipelineError> {
     let t2 = Instant::now();
     let flat = param::flatten(mesh, &surface, &topo, &charts, &cfg.segment, &cfg.param)?;
     let t3 = Instant::now();
-    let atlas = pack::pack(&flat.uv, &cfg.pack)?;
+    let shapes: Vec<pack::ChartShape> = flat
+        .uv
+        .iter()
+        .zip(&flat.cut.charts)
+        .map(|(uv, ch)| pack::ChartShape {
+            uv,
+            faces: &ch.faces,
+            boundary: &ch.boundary,
+        })
+        .collect();
+    let atlas = pack::pack(&shapes, &cfg.pack)?;
+    let packed_uv = atlas.tiled_uv();
     let t4 = Instant::now();
     let out = param::output_mesh(
         mesh,
         &surface,
         &cleanup.set_aside,
         &flat,
-        &atlas.uv,
+        &packed_uv,
         cfg.cleanup.drop_degenerate,
     );
     // Distortion of what is written (f32 UVs), per output face, charts by output vertex.
@@ -128,15 +152,23 @@ pub fn unwrap(asset: &Asset, cfg: &Config) -> Result<Unwrapped, PipelineError> {
     let distortion = metrics::distortion(&xyz, &tuv, &fchart);
     // Verify what is written: the packer guarantees these, this proves it on every output.
     let overlaps = crate::validate::overlapping_pairs(&tuv);
+    let pages = atlas.pages as f32;
     let out_of_bounds = uv
         .iter()
-        .filter(|t| !(0.0..=1.0).contains(&t[0]) || !(0.0..=1.0).contains(&t[1]))
+        .filter(|t| !(0.0..=pages).contains(&t[0]) || !(0.0..=1.0).contains(&t[1]))
         .count();
-    if overlaps > 0 || out_of_bounds > 0 || distortion.flipped_faces > 0 {
+    let raster =
+        crate::validate::atlas_raster(&tuv, &fchart, cfg.pack.resolution, cfg.pack.padding);
+    if overlaps > 0
+        || out_of_bounds > 0
+        || distortion.flipped_faces > 0
+        || raster.padding_violations > 0
+    {
         return Err(PipelineError::Verify {
             flipped: distortion.flipped_faces,
             overlaps,
             out_of_bounds,
+            padding_violations: raster.padding_violations,
         });
     }
     let chart_summary = crate::report::measure_cut(
@@ -149,8 +181,11 @@ pub fn unwrap(asset: &Asset, cfg: &Config) -> Result<Unwrapped, PipelineError> {
     );
     let ms = |a: Instant, b: Instant| (b - a).as_secs_f64() * 1e3;
     Ok(Unwrapped {
+        face_chart: fchart,
         mesh: out,
         summary: UnwrapSummary {
+            surface: crate::report::SurfaceSummary::of(&surface, &topo),
+            cleanup: cleanup.clone(),
             charts: chart_summary,
             repaired_charts: flat.repaired_charts,
             added_charts: flat.added_charts,
@@ -161,6 +196,8 @@ pub fn unwrap(asset: &Asset, cfg: &Config) -> Result<Unwrapped, PipelineError> {
                 .count(),
             distortion,
             overlapping_pairs: overlaps,
+            utilization: raster.utilization,
+            pages: atlas.pages,
             resolution: cfg.pack.resolution,
             padding: cfg.pack.padding,
             texels_per_unit: atlas.texels_per_unit,

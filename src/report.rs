@@ -107,6 +107,21 @@ pub struct SurfaceSummary {
     pub genus: i64,
 }
 
+impl SurfaceSummary {
+    /// Totals of a cleaned surface and its topology.
+    pub fn of(surface: &Surface, topo: &Topology) -> SurfaceSummary {
+        SurfaceSummary {
+            vertices: surface.positions.len(),
+            faces: surface.faces.len(),
+            components: topo.components.len(),
+            closed_components: topo.components.iter().filter(|c| c.is_closed()).count(),
+            boundary_loops: topo.boundary_loop_count(),
+            euler: topo.components.iter().map(|c| c.euler).sum(),
+            genus: topo.components.iter().map(|c| c.genus).sum(),
+        }
+    }
+}
+
 /// One connected component.
 #[derive(Debug, Clone, Serialize)]
 pub struct ComponentEntry {
@@ -173,15 +188,7 @@ pub fn inspect(
             stats: c.clone(),
         })
         .collect();
-    let surface_summary = SurfaceSummary {
-        vertices: surface.positions.len(),
-        faces: surface.faces.len(),
-        components: components.len(),
-        closed_components: components.iter().filter(|c| c.closed).count(),
-        boundary_loops: topo.boundary_loop_count(),
-        euler: topo.components.iter().map(|c| c.euler).sum(),
-        genus: topo.components.iter().map(|c| c.genus).sum(),
-    };
+    let surface_summary = SurfaceSummary::of(&surface, &topo);
     let charts = match segment {
         Some(seg) => Some(chart_summary(mesh, &surface, &topo, seg)?),
         None => None,

@@ -284,3 +284,94 @@ mod overlap_tests {
         assert_eq!(overlapping_pairs(&[a, b, c, d]), 3);
     }
 }
+
+/// Texel coverage of a packed atlas and the gaps between its charts.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct RasterCheck {
+    /// Fraction of the pages' texels whose cell touches a chart triangle (padding not counted).
+    pub utilization: f64,
+    /// Pairs of charts whose footprints (texels their bilinear samples read) are closer than
+    /// `padding` empty texels, or share texels.
+    pub padding_violations: usize,
+}
+
+/// Rasterises the atlas (`tris` in UV space, page k at u ∈ [k, k+1], `chart` per triangle) at
+/// `resolution` and checks that every two charts keep `padding` empty texels between their
+/// footprints. This is the packer's guarantee, checked independently of the packer on the
+/// UVs that are written; the footprint is the packer's own definition
+/// ([`crate::pack`]: every texel within half a texel of a triangle).
+pub fn atlas_raster(
+    tris: &[[[f64; 2]; 3]],
+    chart: &[u32],
+    resolution: u32,
+    padding: u32,
+) -> RasterCheck {
+    use crate::pack::raster::{REACH, rasterize};
+    let n = resolution as i64;
+    let pages = tris
+        .iter()
+        .flat_map(|t| t.iter().map(|p| p[0].floor().max(0.0) as i64))
+        .max()
+        .map_or(1, |p| p + 1)
+        .max(1);
+    let charts = chart.iter().map(|&c| c as usize + 1).max().unwrap_or(0);
+    let mut members: Vec<Vec<usize>> = vec![Vec::new(); charts];
+    for (f, &c) in chart.iter().enumerate() {
+        members[c as usize].push(f);
+    }
+    let cells = (pages * n * n) as usize;
+    let mut label = vec![u32::MAX; cells];
+    let mut touched = vec![false; cells];
+    let mut pairs: crate::hash::FastSet<(u32, u32)> = Default::default();
+    let texel = |t: &[[f64; 2]; 3], page: i64| {
+        t.map(|p| [(p[0] - page as f64) * n as f64, p[1] * n as f64])
+    };
+    let page_of = |fs: &[usize]| {
+        let c = fs.iter().flat_map(|&f| tris[f]).fold(0.0, |s, p| s + p[0]);
+        ((c / (3 * fs.len()).max(1) as f64).floor().max(0.0) as i64).min(pages - 1)
+    };
+    let mut footprints = Vec::with_capacity(charts);
+    for (c, fs) in members.iter().enumerate() {
+        let page = page_of(fs);
+        let base = (page * n * n) as usize;
+        let own = rasterize(fs.iter().map(|&f| texel(&tris[f], page)), 0.0);
+        for_texels(&own, n, base, |i| touched[i] = true);
+        let reach = rasterize(fs.iter().map(|&f| texel(&tris[f], page)), REACH);
+        for_texels(&reach, n, base, |i| {
+            let l = label[i];
+            if l != u32::MAX && l != c as u32 {
+                pairs.insert((l.min(c as u32), l.max(c as u32)));
+            }
+            label[i] = c as u32;
+        });
+        footprints.push((reach, base));
+    }
+    for (c, (reach, base)) in footprints.iter().enumerate() {
+        for_texels(&reach.dilate(padding), n, *base, |i| {
+            let l = label[i];
+            if l != u32::MAX && l != c as u32 {
+                pairs.insert((l.min(c as u32), l.max(c as u32)));
+            }
+        });
+    }
+    RasterCheck {
+        utilization: touched.iter().filter(|&&t| t).count() as f64 / cells.max(1) as f64,
+        padding_violations: pairs.len(),
+    }
+}
+
+/// Calls `visit` with the index (from `base`, rows of `n`) of every texel of `runs` inside the
+/// `n`×`n` page.
+fn for_texels(runs: &crate::pack::raster::Runs, n: i64, base: usize, mut visit: impl FnMut(usize)) {
+    for (k, row) in runs.rows.iter().enumerate() {
+        let y = runs.y0 as i64 + k as i64;
+        if !(0..n).contains(&y) {
+            continue;
+        }
+        for &(a, b) in row {
+            for x in (a as i64).max(0)..(b as i64).min(n) {
+                visit(base + (y * n + x) as usize);
+            }
+        }
+    }
+}

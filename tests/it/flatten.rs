@@ -260,6 +260,20 @@ fn unwrap_outputs_pass_the_independent_checker() {
                 "{name}: {k} report {a} checker {b}"
             );
         }
+        // Utilization: ours counts texels whose cell a triangle touches, the checker counts
+        // PIL's fill and outline on a grid half a texel off; they are different rasterisers
+        // of the same coverage and agree to about one percent.
+        let (ours, theirs) = (
+            r["utilization"].as_f64().unwrap(),
+            find("utilization").as_f64().unwrap(),
+        );
+        assert!(
+            (ours - theirs).abs() < 0.02,
+            "{name}: utilization {ours} vs {theirs}"
+        );
+        // The footprint packer fills 0.58-0.76 of the square on the corpus (the shelf packer it
+        // replaced reached 0.35-0.55); this holds it above the old level.
+        assert!(theirs > 0.55, "{name}: utilization {theirs}");
     }
 }
 

@@ -1,0 +1,723 @@
+//! Packing: flattened charts into square atlas pages at one texel density, padding guaranteed.
+//!
+//! Every chart is rasterised at atlas resolution into a conservative footprint ([`raster`]),
+//! so charts nest into each other's concavities instead of sitting in bounding boxes. Charts
+//! go in largest first, each at the lowest free place of the page ([`place`]) over a few
+//! orientations (quarter turns of its minimum-area rectangle by default); the page stores each
+//! placed footprint grown by the padding, so two charts are always at least `padding` empty
+//! texels apart. All charts share one scale (flattening already gave every chart its 3D area,
+//! so texel density is uniform); by default it is the largest at which everything fits one
+//! page, found by bisection, or a fixed `texels_per_unit` that fills as many pages as needed.
+
+mod place;
+pub(crate) mod raster;
+
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use place::Page;
+use raster::{GROW, Runs};
+
+/// How charts may be turned before placing.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Rotate {
+    /// As flattened.
+    None,
+    /// Quarter turns of the flattened chart.
+    Quarter,
+    /// Quarter turns of the chart's minimum-area bounding rectangle: any-angle pre-rotation,
+    /// then the best of four. (Eighth turns as well measured 1–2 points of utilization more
+    /// at twice the packing time.)
+    Any,
+}
+
+/// `[pack]` settings.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PackConfig {
+    /// Atlas side in texels (the atlas is square).
+    pub resolution: u32,
+    /// Empty texels kept between charts.
+    pub padding: u32,
+    /// Orientations tried per chart.
+    pub rotate: Rotate,
+    /// Fixed texel density (texels per model unit) instead of the largest that fits one page;
+    /// charts then fill up to `max_atlases` pages.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub texels_per_unit: Option<f64>,
+    /// Pages a fixed `texels_per_unit` may fill; written as UDIM-style tiles, page k at
+    /// u ∈ [k, k+1].
+    pub max_atlases: u32,
+    /// Align charts to 4×4 texel blocks, none shared by two charts (BCn compression).
+    pub block_align: bool,
+}
+
+impl Default for PackConfig {
+    fn default() -> Self {
+        PackConfig {
+            resolution: 1024,
+            padding: 2,
+            rotate: Rotate::Any,
+            texels_per_unit: None,
+            max_atlases: 1,
+            block_align: false,
+        }
+    }
+}
+
+/// Why packing failed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum PackError {
+    /// Resolution too small for the padding and chart count.
+    #[error("{charts} charts with {padding} texels of padding do not fit a {resolution}² atlas")]
+    DoesNotFit {
+        /// Charts to place.
+        charts: usize,
+        /// Atlas side.
+        resolution: u32,
+        /// Padding.
+        padding: u32,
+    },
+    /// At a fixed density, one chart is larger than a page.
+    #[error(
+        "chart {chart} is {width}×{height} texels at {texels_per_unit} texels per unit, larger \
+         than the {resolution}² atlas"
+    )]
+    ChartTooLarge {
+        /// The chart.
+        chart: usize,
+        /// Its footprint width.
+        width: i32,
+        /// Its footprint height.
+        height: i32,
+        /// The density asked for.
+        texels_per_unit: f64,
+        /// Atlas side.
+        resolution: u32,
+    },
+    /// At a fixed density, the charts need more pages than allowed.
+    #[error(
+        "the charts need more than max_atlases = {max_atlases} pages of {resolution}² at \
+         {texels_per_unit} texels per unit"
+    )]
+    TooManyAtlases {
+        /// The limit.
+        max_atlases: u32,
+        /// The density asked for.
+        texels_per_unit: f64,
+        /// Atlas side.
+        resolution: u32,
+    },
+    /// A resolution of zero.
+    #[error("resolution must be at least 1")]
+    ZeroResolution,
+}
+
+/// One flattened chart: UVs at 3D scale and its triangles.
+#[derive(Debug, Clone, Copy)]
+pub struct ChartShape<'a> {
+    /// Chart-local vertex positions in the plane.
+    pub uv: &'a [[f64; 2]],
+    /// Triangles over `uv`.
+    pub faces: &'a [[u32; 3]],
+    /// The boundary loop over `uv` (a valid chart's is a simple polygon, which is all the
+    /// packer rasterises).
+    pub boundary: &'a [u32],
+}
+
+/// Where each chart went.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Atlas {
+    /// Final UVs per chart-local vertex, in [0, 1]² of the chart's page.
+    pub uv: Vec<Vec<[f64; 2]>>,
+    /// Pages used (1 unless a fixed density overflows one).
+    pub pages: u32,
+    /// Texels per model unit.
+    pub texels_per_unit: f64,
+    /// Per chart: its page, footprint rectangle and turn.
+    pub placements: Vec<Placement>,
+}
+
+impl Atlas {
+    /// UVs with page k moved to u ∈ [k, k+1] (UDIM-style tiles); the same as `uv` for one page.
+    pub fn tiled_uv(&self) -> Vec<Vec<[f64; 2]>> {
+        self.uv
+            .iter()
+            .zip(&self.placements)
+            .map(|(uv, p)| uv.iter().map(|t| [t[0] + p.page as f64, t[1]]).collect())
+            .collect()
+    }
+}
+
+/// One chart's place in the atlas.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Placement {
+    /// Page index.
+    pub page: u32,
+    /// Lower-left texel of the chart's footprint (without padding).
+    pub x: i32,
+    /// Lower-left texel of the chart's footprint.
+    pub y: i32,
+    /// Footprint width, texels.
+    pub width: i32,
+    /// Footprint height, texels.
+    pub height: i32,
+    /// Rotation applied before placing, radians.
+    pub angle: f64,
+}
+
+/// A chart at one scale and turn, ready to place.
+struct Oriented {
+    angle: f64,
+    /// Chart-local texel coordinates of its vertices.
+    local: Vec<[f64; 2]>,
+    /// What must land on free texels.
+    test: Runs,
+    /// What the page keeps taken once placed.
+    store: Runs,
+    /// The chart's own footprint bounds: min x, min y, max x, max y.
+    bounds: [i32; 4],
+}
+
+/// Margin between a chart's lowest coordinate and its footprint's first texel edge.
+const EDGE: f64 = 0.01;
+
+fn orient(shape: &ChartShape, angle: f64, scale: f64, cfg: &PackConfig) -> Oriented {
+    let q: Vec<[f64; 2]> = shape.uv.iter().map(|&p| rotate(p, angle)).collect();
+    let lo = q
+        .iter()
+        .fold([f64::INFINITY; 2], |m, p| [m[0].min(p[0]), m[1].min(p[1])]);
+    let local: Vec<[f64; 2]> = q
+        .iter()
+        .map(|p| [(p[0] - lo[0]) * scale + EDGE, (p[1] - lo[1]) * scale + EDGE])
+        .collect();
+    let raw = if shape.boundary.len() >= 3 {
+        let poly: Vec<[f64; 2]> = shape.boundary.iter().map(|&v| local[v as usize]).collect();
+        raster::rasterize_polygon(&poly, GROW)
+    } else {
+        raster::rasterize(
+            shape.faces.iter().map(|f| f.map(|v| local[v as usize])),
+            GROW,
+        )
+    };
+    let bounds = [raw.min_x(), raw.y0, raw.max_x(), raw.max_y()];
+    let grown = raw.dilate(cfg.padding);
+    let (test, store) = if cfg.block_align {
+        let b = grown.to_blocks(4);
+        (b.clone(), b)
+    } else {
+        (raw, grown)
+    };
+    Oriented {
+        angle,
+        local,
+        test,
+        store,
+        bounds,
+    }
+}
+
+/// Turns tried for a chart.
+fn angles(shape: &ChartShape, rotate: Rotate) -> Vec<f64> {
+    use std::f64::consts::FRAC_PI_2;
+    match rotate {
+        Rotate::None => vec![0.0],
+        Rotate::Quarter => (0..4).map(|k| k as f64 * FRAC_PI_2).collect(),
+        Rotate::Any => {
+            let base = min_rect_angle(shape.uv);
+            (0..4).map(|k| base + k as f64 * FRAC_PI_2).collect()
+        }
+    }
+}
+
+/// Twice the chart's area in its own units.
+fn area(shape: &ChartShape) -> f64 {
+    shape
+        .faces
+        .iter()
+        .map(|f| {
+            let [a, b, c] = f.map(|v| shape.uv[v as usize]);
+            ((b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0])).abs()
+        })
+        .sum()
+}
+
+/// A chart placed: its orientation and origin on a page.
+struct Spot {
+    page: usize,
+    x: i32,
+    y: i32,
+    turn: usize,
+}
+
+/// Places the charts (in `order`) at `scale`: into one page when `pages_max` is 1, else into
+/// as many as needed up to `pages_max`. `Err(chart)` names the first chart that found no place.
+fn place_all(
+    shapes: &[ChartShape],
+    turns: &[Vec<f64>],
+    order: &[usize],
+    scale: f64,
+    pages_max: usize,
+    cfg: &PackConfig,
+) -> Result<(Vec<Oriented>, Vec<Spot>), usize> {
+    let step = if cfg.block_align { 4 } else { 1 };
+    // All orientations of all charts at this scale, rasterised in parallel.
+    let oriented: Vec<Vec<Oriented>> = shapes
+        .par_iter()
+        .zip(turns)
+        .map(|(s, t)| t.iter().map(|&a| orient(s, a, scale, cfg)).collect())
+        .collect();
+    let mut pages: Vec<Page> = vec![Page::new(cfg.resolution)];
+    let mut spots: Vec<Option<Spot>> = (0..shapes.len()).map(|_| None).collect();
+    for &c in order {
+        let mut placed = None;
+        for (p, page) in pages.iter().enumerate() {
+            // Lowest top edge over the orientations, then leftmost, then the first turn.
+            let best = oriented[c]
+                .par_iter()
+                .enumerate()
+                .filter_map(|(k, o)| {
+                    page.find(&o.test, step)
+                        .map(|(x, y)| ((y + o.test.max_y(), x, k), (x, y, k)))
+                })
+                .min_by_key(|(key, _)| *key);
+            if let Some((_, (x, y, k))) = best {
+                placed = Some((p, x, y, k));
+                break;
+            }
+        }
+        if placed.is_none() && pages.len() < pages_max {
+            let page = Page::new(cfg.resolution);
+            placed = oriented[c]
+                .iter()
+                .enumerate()
+                .filter_map(|(k, o)| {
+                    page.find(&o.test, step)
+                        .map(|(x, y)| (y + o.test.max_y(), x, y, k))
+                })
+                .min()
+                .map(|(_, x, y, k)| (pages.len(), x, y, k));
+            pages.push(page);
+        }
+        let (p, x, y, k) = placed.ok_or(c)?;
+        pages[p].insert(&oriented[c][k].store, x, y);
+        spots[c] = Some(Spot {
+            page: p,
+            x,
+            y,
+            turn: k,
+        });
+    }
+    let spots: Option<Vec<Spot>> = spots.into_iter().collect();
+    let spots = spots.ok_or(0usize)?;
+    let chosen = oriented
+        .into_iter()
+        .zip(&spots)
+        .map(|(mut o, s)| o.swap_remove(s.turn))
+        .collect();
+    Ok((chosen, spots))
+}
+
+/// Packs charts (UVs at 3D scale, as [`crate::param::flatten`] returns them).
+pub fn pack(charts: &[ChartShape], cfg: &PackConfig) -> Result<Atlas, PackError> {
+    if cfg.resolution == 0 {
+        return Err(PackError::ZeroResolution);
+    }
+    let n = cfg.resolution;
+    let turns: Vec<Vec<f64>> = charts.iter().map(|s| angles(s, cfg.rotate)).collect();
+    let areas: Vec<f64> = charts.iter().map(area).collect();
+    let mut order: Vec<usize> = (0..charts.len()).collect();
+    order.sort_by(|&a, &b| areas[b].total_cmp(&areas[a]).then(a.cmp(&b)));
+    let does_not_fit = PackError::DoesNotFit {
+        charts: charts.len(),
+        resolution: n,
+        padding: cfg.padding,
+    };
+    let (scale, (oriented, spots)) = match cfg.texels_per_unit {
+        Some(s) => {
+            let max = cfg.max_atlases.max(1) as usize;
+            match place_all(charts, &turns, &order, s, max, cfg) {
+                Ok(r) => (s, r),
+                Err(c) => {
+                    let o = orient(&charts[c], turns[c][0], s, cfg);
+                    let (w, h) = (o.test.max_x() - o.test.min_x(), o.test.rows.len() as i32);
+                    return Err(if w > n as i32 || h > n as i32 {
+                        PackError::ChartTooLarge {
+                            chart: c,
+                            width: w,
+                            height: h,
+                            texels_per_unit: s,
+                            resolution: n,
+                        }
+                    } else {
+                        PackError::TooManyAtlases {
+                            max_atlases: cfg.max_atlases,
+                            texels_per_unit: s,
+                            resolution: n,
+                        }
+                    });
+                }
+            }
+        }
+        None => {
+            // Largest scale that fits one page: an upper bound from the area (everything
+            // covered), shrink until a packing fits, then bisect to 0.3 %.
+            let total = 0.5 * areas.iter().sum::<f64>();
+            if charts.is_empty() {
+                return Ok(Atlas {
+                    uv: Vec::new(),
+                    pages: 1,
+                    texels_per_unit: 0.0,
+                    placements: Vec::new(),
+                });
+            }
+            let top = if total > 0.0 {
+                n as f64 / total.sqrt()
+            } else {
+                1.0
+            };
+            let (mut hi, mut s) = (top, top * 0.9);
+            let mut best = loop {
+                match place_all(charts, &turns, &order, s, 1, cfg) {
+                    Ok(r) => break (s, r),
+                    // Below a millionth of the area bound every chart is one texel: if that
+                    // does not fit, the padding and chart count are too much for the page.
+                    Err(_) if s < top * 1e-6 => return Err(does_not_fit),
+                    Err(_) => {
+                        hi = s;
+                        s *= 0.9;
+                    }
+                }
+            };
+            let mut lo = best.0;
+            for _ in 0..12 {
+                if hi / lo < 1.003 {
+                    break;
+                }
+                let mid = (lo * hi).sqrt();
+                match place_all(charts, &turns, &order, mid, 1, cfg) {
+                    Ok(r) => {
+                        lo = mid;
+                        best = (mid, r);
+                    }
+                    Err(_) => hi = mid,
+                }
+            }
+            best
+        }
+    };
+    let inv = 1.0 / n as f64;
+    let mut uv = Vec::with_capacity(charts.len());
+    let mut placements = Vec::with_capacity(charts.len());
+    for (o, sp) in oriented.iter().zip(&spots) {
+        uv.push(
+            o.local
+                .iter()
+                .map(|p| [(sp.x as f64 + p[0]) * inv, (sp.y as f64 + p[1]) * inv])
+                .collect(),
+        );
+        placements.push(Placement {
+            page: sp.page as u32,
+            x: sp.x + o.bounds[0],
+            y: sp.y + o.bounds[1],
+            width: o.bounds[2] - o.bounds[0],
+            height: o.bounds[3] - o.bounds[1],
+            angle: o.angle,
+        });
+    }
+    let pages = spots.iter().map(|s| s.page as u32 + 1).max().unwrap_or(1);
+    Ok(Atlas {
+        uv,
+        pages,
+        texels_per_unit: scale,
+        placements,
+    })
+}
+
+/// Convex hull (Andrew's monotone chain), counter-clockwise, no collinear points.
+fn hull(points: &[[f64; 2]]) -> Vec<[f64; 2]> {
+    let mut p: Vec<[f64; 2]> = points.to_vec();
+    p.sort_by(|a, b| a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1])));
+    p.dedup();
+    if p.len() < 3 {
+        return p;
+    }
+    let cross = |o: [f64; 2], a: [f64; 2], b: [f64; 2]| {
+        (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+    };
+    let mut h: Vec<[f64; 2]> = Vec::with_capacity(2 * p.len());
+    for pass in 0..2 {
+        let start = h.len();
+        let iter: Box<dyn Iterator<Item = &[f64; 2]>> = if pass == 0 {
+            Box::new(p.iter())
+        } else {
+            Box::new(p.iter().rev())
+        };
+        for &q in iter {
+            while h.len() >= start + 2 && cross(h[h.len() - 2], h[h.len() - 1], q) <= 0.0 {
+                h.pop();
+            }
+            h.push(q);
+        }
+        h.pop();
+    }
+    h
+}
+
+/// The rotation angle giving the minimum-area bounding rectangle (an edge of the hull lies on
+/// the rectangle), normalised so the rectangle is at least as wide as tall.
+fn min_rect_angle(uv: &[[f64; 2]]) -> f64 {
+    let h = hull(uv);
+    if h.len() < 3 {
+        return 0.0;
+    }
+    let mut best = (f64::INFINITY, 0.0);
+    for i in 0..h.len() {
+        let (a, b) = (h[i], h[(i + 1) % h.len()]);
+        let ang = -(b[1] - a[1]).atan2(b[0] - a[0]);
+        let (w, hh) = extent(&h, ang);
+        if w * hh < best.0 - 1e-12 * best.0.abs().min(1e300) {
+            best = (
+                w * hh,
+                if w >= hh {
+                    ang
+                } else {
+                    ang + std::f64::consts::FRAC_PI_2
+                },
+            );
+        }
+    }
+    best.1
+}
+
+fn rotate(p: [f64; 2], ang: f64) -> [f64; 2] {
+    let (s, c) = ang.sin_cos();
+    [c * p[0] - s * p[1], s * p[0] + c * p[1]]
+}
+
+fn extent(points: &[[f64; 2]], ang: f64) -> (f64, f64) {
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    for &p in points {
+        let q = rotate(p, ang);
+        for k in 0..2 {
+            lo[k] = lo[k].min(q[k]);
+            hi[k] = hi[k].max(q[k]);
+        }
+    }
+    (hi[0] - lo[0], hi[1] - lo[1])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::validate::{atlas_raster, overlapping_pairs};
+
+    /// A chart as owned data: UVs, triangles, boundary loop.
+    type Owned = (Vec<[f64; 2]>, Vec<[u32; 3]>, Vec<u32>);
+
+    fn rect(w: f64, h: f64) -> Owned {
+        (
+            vec![[0.0, 0.0], [w, 0.0], [w, h], [0.0, h]],
+            vec![[0, 1, 2], [0, 2, 3]],
+            vec![0, 1, 2, 3],
+        )
+    }
+
+    /// A star-shaped polygon fanned from its centre: concave, and a valid chart.
+    fn star(radii: &[f64], at: [f64; 2]) -> Owned {
+        let k = radii.len();
+        let mut uv = vec![at];
+        for (i, r) in radii.iter().enumerate() {
+            let a = i as f64 / k as f64 * std::f64::consts::TAU;
+            uv.push([at[0] + r * a.cos(), at[1] + r * a.sin()]);
+        }
+        let faces = (0..k as u32)
+            .map(|i| [0, 1 + i, 1 + (i + 1) % k as u32])
+            .collect();
+        (uv, faces, (1..=k as u32).collect())
+    }
+
+    fn shapes(owned: &[Owned]) -> Vec<ChartShape<'_>> {
+        owned
+            .iter()
+            .map(|(uv, faces, boundary)| ChartShape {
+                uv,
+                faces,
+                boundary,
+            })
+            .collect()
+    }
+
+    /// Checks the packer's guarantees independently and returns the utilization.
+    fn check(owned: &[Owned], atlas: &Atlas, cfg: &PackConfig) -> f64 {
+        let uv = atlas.tiled_uv();
+        let mut tris = Vec::new();
+        let mut chart = Vec::new();
+        for (c, (_, faces, _)) in owned.iter().enumerate() {
+            for f in faces {
+                tris.push(f.map(|v| uv[c][v as usize]));
+                chart.push(c as u32);
+            }
+            let page = atlas.placements[c].page as f64;
+            for t in &uv[c] {
+                assert!(t[0] >= page && t[0] <= page + 1.0 && (0.0..=1.0).contains(&t[1]));
+            }
+        }
+        assert_eq!(overlapping_pairs(&tris), 0);
+        let r = atlas_raster(&tris, &chart, cfg.resolution, cfg.padding);
+        assert_eq!(r.padding_violations, 0, "charts closer than the padding");
+        r.utilization
+    }
+
+    /// A small deterministic generator (xorshift), so tests need no extra crate.
+    fn rng(seed: u64) -> impl FnMut() -> f64 {
+        let mut s = seed.max(1);
+        move || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
+    #[test]
+    fn random_rectangles_and_concave_charts_keep_padding() {
+        for seed in 1..=6 {
+            let mut r = rng(seed);
+            let mut owned: Vec<Owned> = Vec::new();
+            for i in 0..40 {
+                if i % 2 == 0 {
+                    owned.push(rect(0.05 + r() * 2.0, 0.05 + r() * 2.0));
+                } else {
+                    let radii: Vec<f64> = (0..5 + (r() * 20.0) as usize)
+                        .map(|_| 0.2 + r() * 1.5)
+                        .collect();
+                    owned.push(star(&radii, [r() * 10.0 - 5.0, r() * 10.0 - 5.0]));
+                }
+            }
+            for (padding, block_align) in [(0, false), (2, false), (4, false), (2, true)] {
+                let cfg = PackConfig {
+                    resolution: 256,
+                    padding,
+                    block_align,
+                    ..PackConfig::default()
+                };
+                let atlas = pack(&shapes(&owned), &cfg).unwrap();
+                let util = check(&owned, &atlas, &cfg);
+                assert!(
+                    util > 0.3,
+                    "seed {seed} padding {padding}: utilization {util}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn block_aligned_charts_never_share_a_block() {
+        let owned: Vec<Owned> = (0..30)
+            .map(|i| rect(1.0 + (i % 5) as f64 * 0.3, 0.7))
+            .collect();
+        let cfg = PackConfig {
+            resolution: 128,
+            padding: 1,
+            block_align: true,
+            ..PackConfig::default()
+        };
+        let atlas = pack(&shapes(&owned), &cfg).unwrap();
+        check(&owned, &atlas, &cfg);
+        let mut owner = vec![u32::MAX; 32 * 32];
+        for (c, uv) in atlas.uv.iter().enumerate() {
+            // Every texel a chart's samples read, as 4×4 block indices.
+            let t: Vec<[[f64; 2]; 3]> = owned[c]
+                .1
+                .iter()
+                .map(|f| f.map(|v| uv[v as usize].map(|x| x * 128.0)))
+                .collect();
+            let fp = raster::rasterize(t.into_iter(), raster::REACH);
+            for (k, row) in fp.rows.iter().enumerate() {
+                for &(a, b) in row {
+                    for x in a..b {
+                        let block = ((fp.y0 + k as i32) / 4 * 32 + x / 4) as usize;
+                        assert!(owner[block] == u32::MAX || owner[block] == c as u32);
+                        owner[block] = c as u32;
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_single_square_chart_fills_the_atlas() {
+        let owned = vec![rect(1.0, 1.0)];
+        let cfg = PackConfig::default();
+        let atlas = pack(&shapes(&owned), &cfg).unwrap();
+        let util = check(&owned, &atlas, &cfg);
+        assert!(util >= 0.95, "{util}");
+    }
+
+    #[test]
+    fn quarter_turns_are_used_when_they_help() {
+        // A wide and a tall 2:1 rectangle: turned alike they stack into a square.
+        let owned = vec![rect(2.0, 1.0), rect(1.0, 2.0)];
+        let util = |rotate| {
+            let cfg = PackConfig {
+                resolution: 256,
+                rotate,
+                ..PackConfig::default()
+            };
+            let a = pack(&shapes(&owned), &cfg).unwrap();
+            (check(&owned, &a, &cfg), a)
+        };
+        let (fixed, _) = util(Rotate::None);
+        let (turned, a) = util(Rotate::Quarter);
+        assert!(turned > fixed + 0.1, "{turned} vs {fixed}");
+        let quarter =
+            |p: &Placement| (p.angle / std::f64::consts::FRAC_PI_2).round() as i64 % 2 != 0;
+        assert!(a.placements.iter().any(quarter));
+    }
+
+    #[test]
+    fn min_rect_turns_a_diagonal_strip_straight() {
+        let strip: Vec<[f64; 2]> = (0..10)
+            .flat_map(|i| [[i as f64, i as f64], [i as f64 + 0.1, i as f64 - 0.1]])
+            .collect();
+        let ang = min_rect_angle(&strip);
+        let (w, h) = extent(&strip, ang);
+        assert!(h < 0.2 && w > 12.0, "{w} × {h}");
+    }
+
+    #[test]
+    fn a_fixed_density_spills_onto_more_pages_or_says_why_not() {
+        let owned: Vec<Owned> = (0..12).map(|_| rect(1.0, 1.0)).collect();
+        let cfg = PackConfig {
+            resolution: 64,
+            padding: 2,
+            texels_per_unit: Some(25.0),
+            max_atlases: 8,
+            ..PackConfig::default()
+        };
+        let atlas = pack(&shapes(&owned), &cfg).unwrap();
+        // 25 texels + reach and padding: two by two on a 64² page, so three pages.
+        assert_eq!(atlas.pages, 3);
+        assert_eq!(atlas.texels_per_unit, 25.0);
+        check(&owned, &atlas, &cfg);
+        let one = PackConfig {
+            max_atlases: 1,
+            ..cfg
+        };
+        assert!(matches!(
+            pack(&shapes(&owned), &one),
+            Err(PackError::TooManyAtlases { .. })
+        ));
+        let huge = PackConfig {
+            texels_per_unit: Some(100.0),
+            ..cfg
+        };
+        assert!(matches!(
+            pack(&shapes(&owned), &huge),
+            Err(PackError::ChartTooLarge { chart: 0, .. })
+        ));
+    }
+}

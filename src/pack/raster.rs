@@ -1,0 +1,429 @@
+//! Chart footprints at texel resolution, as runs of texels per row.
+//!
+//! Packing footprints instead of bounding boxes is what lets a chart sit in another chart's
+//! concavity. A footprint holds every texel within half a texel (Chebyshev) of a chart
+//! triangle: exactly the texels a bilinear filter reads when it samples anywhere on the chart,
+//! and also every pixel a truncating rasteriser (PIL, which `atlas_eval.py` uses) draws for it.
+//! Padding is then counted in empty texels between what two charts' samples can read.
+
+/// Half a texel, the reach of a bilinear sample.
+pub(crate) const REACH: f64 = 0.5;
+
+/// How far triangles are grown before rasterising for packing, in texels: the bilinear reach
+/// plus a margin for the `f64` → `f32` rounding of written UVs (about 1e-4 texel at 4096²).
+pub(crate) const GROW: f64 = REACH + 1e-3;
+
+/// Rows of half-open texel runs `[start, end)`, in a chart-local frame whose row 0 is
+/// `y0` (rows may start below zero once dilated).
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub(crate) struct Runs {
+    /// Row of `rows[0]`.
+    pub y0: i32,
+    /// Sorted, disjoint, non-adjacent runs per row.
+    pub rows: Vec<Vec<(i32, i32)>>,
+}
+
+impl Runs {
+    /// Leftmost texel column (i32::MAX if empty).
+    pub fn min_x(&self) -> i32 {
+        self.rows
+            .iter()
+            .filter_map(|r| r.first().map(|x| x.0))
+            .min()
+            .unwrap_or(i32::MAX)
+    }
+
+    /// One past the rightmost texel column (i32::MIN if empty).
+    pub fn max_x(&self) -> i32 {
+        self.rows
+            .iter()
+            .filter_map(|r| r.last().map(|x| x.1))
+            .max()
+            .unwrap_or(i32::MIN)
+    }
+
+    /// One past the top row.
+    pub fn max_y(&self) -> i32 {
+        self.y0 + self.rows.len() as i32
+    }
+
+    /// Texels covered.
+    #[cfg(test)]
+    pub fn area(&self) -> u64 {
+        self.rows
+            .iter()
+            .flatten()
+            .map(|&(a, b)| (b - a) as u64)
+            .sum()
+    }
+
+    /// Chebyshev dilation by `p` texels: every texel within `p` of the footprint, the texels a
+    /// neighbour must leave empty.
+    pub fn dilate(&self, p: u32) -> Runs {
+        let p = p as i32;
+        if p == 0 {
+            return self.clone();
+        }
+        let wide: Vec<Vec<(i32, i32)>> = self
+            .rows
+            .iter()
+            .map(|r| merge(r.iter().map(|&(a, b)| (a - p, b + p)).collect()))
+            .collect();
+        let n = wide.len() as i32;
+        let rows = (-p..n + p)
+            .map(|r| {
+                let lo = (r - p).max(0);
+                let hi = (r + p).min(n - 1);
+                merge(
+                    (lo..=hi)
+                        .flat_map(|k| wide[k as usize].iter().copied())
+                        .collect(),
+                )
+            })
+            .collect();
+        Runs {
+            y0: self.y0 - p,
+            rows,
+        }
+    }
+
+    /// Rounds the footprint out to whole `b`×`b` blocks of the chart-local frame (which the
+    /// packer aligns with the atlas's blocks), so no compression block holds two charts.
+    pub fn to_blocks(&self, b: i32) -> Runs {
+        let y_lo = self.y0.div_euclid(b) * b;
+        let y_hi = (self.max_y() + b - 1).div_euclid(b) * b;
+        let mut rows = Vec::with_capacity((y_hi - y_lo) as usize);
+        for by in (y_lo..y_hi).step_by(b as usize) {
+            let mut spans: Vec<(i32, i32)> = Vec::new();
+            for y in by..by + b {
+                let k = y - self.y0;
+                if k >= 0 && (k as usize) < self.rows.len() {
+                    spans.extend(
+                        self.rows[k as usize]
+                            .iter()
+                            .map(|&(a, e)| (a.div_euclid(b) * b, (e + b - 1).div_euclid(b) * b)),
+                    );
+                }
+            }
+            let merged = merge(spans);
+            for _ in 0..b {
+                rows.push(merged.clone());
+            }
+        }
+        Runs { y0: y_lo, rows }
+    }
+}
+
+/// Sorts and merges runs that overlap or touch.
+fn merge(mut runs: Vec<(i32, i32)>) -> Vec<(i32, i32)> {
+    runs.sort_unstable();
+    let mut out: Vec<(i32, i32)> = Vec::with_capacity(runs.len());
+    for (a, b) in runs {
+        match out.last_mut() {
+            Some(last) if a <= last.1 => last.1 = last.1.max(b),
+            _ => out.push((a, b)),
+        }
+    }
+    out
+}
+
+/// A chart's box as a bitmap, filled span by span, then read back as runs.
+struct Canvas {
+    lo: [i32; 2],
+    words: usize,
+    rows: usize,
+    bits: Vec<u64>,
+}
+
+impl Canvas {
+    /// A canvas holding every cell within `grow` of `points` (non-finite points ignored).
+    fn around(points: impl Iterator<Item = [f64; 2]>, grow: f64) -> Option<Canvas> {
+        let (mut lo, mut hi) = ([i32::MAX; 2], [i32::MIN; 2]);
+        for p in points.filter(|p| p[0].is_finite() && p[1].is_finite()) {
+            for k in 0..2 {
+                lo[k] = lo[k].min(floor(p[k] - grow) - 1);
+                hi[k] = hi[k].max(floor(p[k] + grow) + 1);
+            }
+        }
+        if lo[0] > hi[0] {
+            return None;
+        }
+        let words = ((hi[0] - lo[0] + 1) as usize).div_ceil(64);
+        let rows = (hi[1] - lo[1] + 1) as usize;
+        Some(Canvas {
+            lo,
+            words,
+            rows,
+            bits: vec![0; words * rows],
+        })
+    }
+
+    /// Sets texels `[a, b)` of row `j` (atlas-local texel indices).
+    fn span(&mut self, j: i32, a: i32, b: i32) {
+        let r = (j - self.lo[1]) as usize;
+        let row = &mut self.bits[r * self.words..(r + 1) * self.words];
+        set_range(row, (a - self.lo[0]) as usize, (b - self.lo[0]) as usize);
+    }
+
+    /// Every cell within `grow` of the convex polygon `t` (a triangle, or a segment as
+    /// `[a, b, b]`).
+    fn cover(&mut self, t: &[[f64; 2]; 3], grow: f64) {
+        if t.iter().any(|p| !(p[0].is_finite() && p[1].is_finite())) {
+            return;
+        }
+        let ymin = t.iter().map(|p| p[1]).fold(f64::INFINITY, f64::min) - grow;
+        let ymax = t.iter().map(|p| p[1]).fold(f64::NEG_INFINITY, f64::max) + grow;
+        for j in floor(ymin)..=floor(ymax) {
+            let (y0, y1) = (j as f64 - grow, (j + 1) as f64 + grow);
+            if let Some((x0, x1)) = strip_extent(t, y0, y1) {
+                self.span(j, floor(x0 - grow), floor(x1 + grow) + 1);
+            }
+        }
+    }
+
+    fn into_runs(self) -> Runs {
+        let mut out = Runs {
+            y0: self.lo[1],
+            rows: Vec::with_capacity(self.rows),
+        };
+        let x0 = self.lo[0];
+        for r in 0..self.rows {
+            let row = &self.bits[r * self.words..(r + 1) * self.words];
+            let mut runs = Vec::new();
+            let mut start: Option<i32> = None;
+            for (w, &m) in row.iter().enumerate() {
+                let base = (w * 64) as i32 + x0;
+                let mut bit = 0u32;
+                while bit < 64 {
+                    let rest = m >> bit;
+                    match start {
+                        None if rest == 0 => break,
+                        None => {
+                            bit += rest.trailing_zeros();
+                            start = Some(base + bit as i32);
+                        }
+                        Some(s0) => {
+                            let ones = rest.trailing_ones();
+                            bit += ones;
+                            if bit < 64 {
+                                runs.push((s0, base + bit as i32));
+                                start = None;
+                            }
+                        }
+                    }
+                }
+            }
+            if let Some(s0) = start {
+                runs.push((s0, (self.words * 64) as i32 + x0));
+            }
+            out.rows.push(runs);
+        }
+        // Trim empty rows at both ends (the box has a texel of slack).
+        let first = out
+            .rows
+            .iter()
+            .position(|r| !r.is_empty())
+            .unwrap_or(out.rows.len());
+        let last = out
+            .rows
+            .iter()
+            .rposition(|r| !r.is_empty())
+            .map_or(first, |l| l + 1);
+        out.rows.truncate(last);
+        out.rows.drain(..first);
+        out.y0 += first as i32;
+        out
+    }
+}
+
+/// `x.floor() as i32` without the libm call (hot in rasterising).
+fn floor(x: f64) -> i32 {
+    let i = x as i32;
+    if (i as f64) > x { i - 1 } else { i }
+}
+
+/// The conservative footprint of triangles given in texel coordinates (texel `(i, j)` is the
+/// cell `[i, i+1] × [j, j+1]`), each triangle grown by `grow` texels.
+pub(crate) fn rasterize(tris: impl Iterator<Item = [[f64; 2]; 3]> + Clone, grow: f64) -> Runs {
+    let Some(mut canvas) = Canvas::around(tris.clone().flatten(), grow) else {
+        return Runs::default();
+    };
+    for t in tris {
+        canvas.cover(&t, grow);
+    }
+    canvas.into_runs()
+}
+
+/// The same footprint as [`rasterize`] gives for the triangles of a flattened chart, from its
+/// boundary polygon alone (a simple polygon, since the chart is a valid disk): every cell
+/// within `grow` of the boundary, plus every cell whose centre is inside. Any cell meeting the
+/// chart either meets its boundary or lies inside it, so nothing is lost, and the cost is the
+/// boundary's length instead of the triangle count.
+pub(crate) fn rasterize_polygon(poly: &[[f64; 2]], grow: f64) -> Runs {
+    let Some(mut canvas) = Canvas::around(poly.iter().copied(), grow) else {
+        return Runs::default();
+    };
+    let mut crossings: Vec<(i32, f64)> = Vec::new();
+    for (i, &a) in poly.iter().enumerate() {
+        let b = poly[(i + 1) % poly.len()];
+        canvas.cover(&[a, b, b], grow);
+        // Centre rows y = j + ½ with a ≤ y < b (half-open, so a vertex counts once).
+        let (p, q) = if a[1] <= b[1] { (a, b) } else { (b, a) };
+        if !(p[1].is_finite() && q[1].is_finite()) || p[1] == q[1] {
+            continue;
+        }
+        // j from ceil(p.y − ½) up to, not including, ceil(q.y − ½).
+        for j in -floor(0.5 - p[1])..-floor(0.5 - q[1]) {
+            let y = j as f64 + 0.5;
+            crossings.push((j, p[0] + (y - p[1]) / (q[1] - p[1]) * (q[0] - p[0])));
+        }
+    }
+    crossings.sort_unstable_by(|u, v| u.0.cmp(&v.0).then(u.1.total_cmp(&v.1)));
+    for pair in crossings.chunks_exact(2) {
+        let ((j, xa), (_, xb)) = (pair[0], pair[1]);
+        // Centres x = i + ½ inside [xa, xb].
+        let (a, b) = (floor(xa - 0.5) + 1, floor(xb - 0.5) + 1);
+        if a < b {
+            canvas.span(j, a, b);
+        }
+    }
+    canvas.into_runs()
+}
+
+/// Sets bits `[a, b)` of a row.
+fn set_range(row: &mut [u64], a: usize, b: usize) {
+    if a >= b {
+        return;
+    }
+    let (wa, wb) = (a / 64, (b - 1) / 64);
+    for (w, word) in row.iter_mut().enumerate().take(wb + 1).skip(wa) {
+        let lo = if w == wa { a % 64 } else { 0 };
+        let hi = if w == wb { (b - 1) % 64 + 1 } else { 64 };
+        let mask = if hi - lo == 64 {
+            !0
+        } else {
+            ((1u64 << (hi - lo)) - 1) << lo
+        };
+        *word |= mask;
+    }
+}
+
+/// The x-extent of a triangle clipped to the strip `y0 ≤ y ≤ y1`, if they meet.
+pub(crate) fn strip_extent(t: &[[f64; 2]; 3], y0: f64, y1: f64) -> Option<(f64, f64)> {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    let mut see = |x: f64| {
+        lo = lo.min(x);
+        hi = hi.max(x);
+    };
+    for k in 0..3 {
+        let (a, b) = (t[k], t[(k + 1) % 3]);
+        if a[1] >= y0 && a[1] <= y1 {
+            see(a[0]);
+        }
+        if a[1] != b[1] {
+            for yl in [y0, y1] {
+                if (a[1] - yl) * (b[1] - yl) <= 0.0 {
+                    let s = (yl - a[1]) / (b[1] - a[1]);
+                    see(a[0] + s * (b[0] - a[0]));
+                }
+            }
+        }
+    }
+    (lo <= hi).then_some((lo, hi))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn texels(r: &Runs) -> Vec<(i32, i32)> {
+        let mut v = Vec::new();
+        for (k, row) in r.rows.iter().enumerate() {
+            for &(a, b) in row {
+                for x in a..b {
+                    v.push((x, r.y0 + k as i32));
+                }
+            }
+        }
+        v
+    }
+
+    #[test]
+    fn conservative_raster_covers_every_cell_a_triangle_touches() {
+        let t = [[0.3, 0.2], [5.7, 1.1], [2.2, 4.9]];
+        let r = rasterize(std::iter::once(t), 0.0);
+        // Sample the triangle densely: every sample's cell must be in the footprint.
+        let got: std::collections::HashSet<(i32, i32)> = texels(&r).into_iter().collect();
+        for i in 0..=200 {
+            for j in 0..=200 - i {
+                let (a, b) = (i as f64 / 200.0, j as f64 / 200.0);
+                let p = [
+                    t[0][0] + a * (t[1][0] - t[0][0]) + b * (t[2][0] - t[0][0]),
+                    t[0][1] + a * (t[1][1] - t[0][1]) + b * (t[2][1] - t[0][1]),
+                ];
+                let cell = (p[0].floor() as i32, p[1].floor() as i32);
+                assert!(got.contains(&cell), "{p:?} in {cell:?} missing");
+            }
+        }
+        // And it is not a bounding box: the cell at the far corner is empty.
+        assert!(!got.contains(&(5, 4)));
+    }
+
+    #[test]
+    fn polygon_footprint_equals_triangle_footprint() {
+        // A concave (L-shaped) polygon and a triangulation of it.
+        let poly = [
+            [0.3, 0.2],
+            [9.6, 0.4],
+            [9.1, 3.7],
+            [4.2, 3.9],
+            [4.1, 6.8],
+            [0.5, 6.1],
+        ];
+        let tris = [
+            [poly[0], poly[1], poly[2]],
+            [poly[0], poly[2], poly[3]],
+            [poly[0], poly[3], poly[5]],
+            [poly[3], poly[4], poly[5]],
+        ];
+        for grow in [0.0, 0.5, 0.501] {
+            for shift in [0.0, 0.25, 0.5, 0.77] {
+                let p: Vec<[f64; 2]> = poly.iter().map(|q| [q[0] + shift, q[1] + shift]).collect();
+                let t: Vec<[[f64; 2]; 3]> = tris
+                    .iter()
+                    .map(|t| t.map(|q| [q[0] + shift, q[1] + shift]))
+                    .collect();
+                assert_eq!(
+                    rasterize_polygon(&p, grow),
+                    rasterize(t.iter().copied(), grow),
+                    "grow {grow} shift {shift}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn dilation_is_chebyshev() {
+        let r = rasterize(std::iter::once([[0.1, 0.1], [0.9, 0.1], [0.1, 0.9]]), 0.0);
+        assert_eq!(texels(&r), vec![(0, 0)]);
+        let d = r.dilate(2);
+        assert_eq!(d.area(), 25);
+        assert_eq!((d.min_x(), d.max_x(), d.y0, d.max_y()), (-2, 3, -2, 3));
+    }
+
+    #[test]
+    fn blocks_are_aligned_and_cover() {
+        let r = rasterize(std::iter::once([[1.1, 1.1], [6.9, 1.1], [1.1, 4.5]]), 0.0);
+        let b = r.to_blocks(4);
+        assert_eq!(b.y0 % 4, 0);
+        assert_eq!(b.rows.len() % 4, 0);
+        let all: std::collections::HashSet<_> = texels(&b).into_iter().collect();
+        assert!(texels(&r).iter().all(|t| all.contains(t)));
+        assert!(
+            b.rows
+                .iter()
+                .flatten()
+                .all(|&(a, e)| a % 4 == 0 && e % 4 == 0)
+        );
+    }
+}
