@@ -63,6 +63,23 @@ enum Command {
         #[arg(long)]
         preview: Option<PathBuf>,
     },
+    /// Run a batch file: every job's inputs unwrapped, written, previewed and reported, in
+    /// parallel; unchanged assets are skipped. Exit 1 if any asset failed.
+    Run {
+        /// Batch file (TOML: `[run]`, global stage sections, `[[job]]` entries).
+        config: PathBuf,
+        /// Worker threads (default: all cores).
+        #[arg(long)]
+        jobs: Option<usize>,
+        /// Process only shard K of N (1-based), a stable subset by asset name.
+        #[arg(long, value_parser = parse_shard)]
+        shard: Option<(u32, u32)>,
+    },
+    /// Batch reports.
+    Report {
+        #[command(subcommand)]
+        action: ReportAction,
+    },
     /// Write the procedurally generated sample meshes (torus, genus-2, cylinder, crate, spheres).
     Samples {
         /// Output folder.
@@ -72,6 +89,49 @@ enum Command {
         #[arg(long)]
         high: bool,
     },
+}
+
+#[derive(Subcommand, Debug)]
+enum ReportAction {
+    /// Combine shard reports (`report-shard-K-of-N.json`) into one report.json and
+    /// report.html.
+    Merge {
+        /// Shard reports.
+        #[arg(required = true)]
+        reports: Vec<PathBuf>,
+        /// Merged JSON report; the HTML goes next to it.
+        #[arg(short, long)]
+        output: PathBuf,
+    },
+}
+
+fn parse_shard(s: &str) -> Result<(u32, u32), String> {
+    let (k, n) = s
+        .split_once('/')
+        .ok_or_else(|| format!("`{s}`: expected K/N, e.g. 1/4"))?;
+    let k: u32 = k
+        .trim()
+        .parse()
+        .map_err(|_| format!("`{s}`: K is not a number"))?;
+    let n: u32 = n
+        .trim()
+        .parse()
+        .map_err(|_| format!("`{s}`: N is not a number"))?;
+    if n == 0 || k == 0 || k > n {
+        return Err(format!("`{s}`: need 1 ≤ K ≤ N"));
+    }
+    Ok((k, n))
+}
+
+/// Writes a batch report as JSON and its HTML page next to it (`.html` for `.json`).
+fn write_batch_report(path: &Path, rep: &unfold::pipeline::batch::BatchReport) -> Result<()> {
+    let json = serde_json::to_vec_pretty(rep)?;
+    unfold::fsutil::write_atomically(path, &json)
+        .with_context(|| format!("{}: cannot write report", path.display()))?;
+    let html = path.with_extension("html");
+    unfold::fsutil::write_atomically(&html, report::batch_html(rep).as_bytes())
+        .with_context(|| format!("{}: cannot write report", html.display()))?;
+    Ok(())
 }
 
 pub fn main() -> ExitCode {
@@ -180,6 +240,68 @@ fn run(cli: Cli) -> Result<()> {
                 unfold::fsutil::write_atomically(&rp, &text)
                     .with_context(|| format!("{}: cannot write report", rp.display()))?;
             }
+            Ok(())
+        }
+        Command::Run {
+            config,
+            jobs,
+            shard,
+        } => {
+            use unfold::pipeline::batch::{self, Status};
+            let cfg = unfold::config::BatchConfig::load(&config)?;
+            let jobs =
+                jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+            let log = |e: &batch::AssetEntry, i: usize, n: usize| {
+                let what = match e.status {
+                    Status::Ok => format!("ok ({:.0} ms)", e.milliseconds),
+                    Status::UpToDate => "up to date".into(),
+                    Status::Failed => format!("FAILED: {}", e.error.as_deref().unwrap_or("")),
+                };
+                eprintln!("[{i}/{n}] {}: {what}", e.name);
+            };
+            let rep = batch::run(&config, &cfg, batch::RunOptions { jobs, shard }, &log)
+                .with_context(|| config.display().to_string())?;
+            let name = match shard {
+                Some((k, n)) => format!("report-shard-{k}-of-{n}.json"),
+                None => "report.json".into(),
+            };
+            let path = cfg.run.output.join(name);
+            write_batch_report(&path, &rep)?;
+            let failed: Vec<&str> = rep.failed().map(|a| a.name.as_str()).collect();
+            println!(
+                "{} assets: {} ok, {} up to date, {} failed; report {}",
+                rep.assets.len(),
+                rep.assets.iter().filter(|a| a.status == Status::Ok).count(),
+                rep.assets
+                    .iter()
+                    .filter(|a| a.status == Status::UpToDate)
+                    .count(),
+                failed.len(),
+                path.display()
+            );
+            if !failed.is_empty() {
+                anyhow::bail!("{} asset(s) failed: {}", failed.len(), failed.join(", "));
+            }
+            Ok(())
+        }
+        Command::Report {
+            action: ReportAction::Merge { reports, output },
+        } => {
+            let mut parsed = Vec::with_capacity(reports.len());
+            for p in &reports {
+                let bytes = std::fs::read(p).with_context(|| p.display().to_string())?;
+                let r: unfold::pipeline::batch::BatchReport = serde_json::from_slice(&bytes)
+                    .with_context(|| format!("{}: not an unfold batch report", p.display()))?;
+                parsed.push(r);
+            }
+            let merged = unfold::pipeline::batch::merge(parsed);
+            write_batch_report(&output, &merged)?;
+            println!(
+                "{}: {} assets from {} reports",
+                output.display(),
+                merged.assets.len(),
+                reports.len()
+            );
             Ok(())
         }
         Command::Samples { out, high } => {

@@ -150,6 +150,185 @@ impl Config {
     }
 }
 
+/// A batch file (`unfold run`): `[run]` settings, global stage sections (the same as a
+/// single-asset config, defaults for every job) and `[[job]]` entries with per-job overrides.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BatchConfig {
+    /// `[run]`.
+    pub run: RunConfig,
+    /// The jobs, each with its effective config (global sections with its overrides applied).
+    pub jobs: Vec<JobConfig>,
+}
+
+/// `[run]` section of a batch file.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RunConfig {
+    /// Output folder, relative to the working directory.
+    pub output: PathBuf,
+    /// Mesh format written: `obj`, `gltf` or `glb`.
+    pub format: String,
+    /// Write each asset's atlas layout as `<name>_atlas.png`.
+    pub preview: bool,
+}
+
+impl Default for RunConfig {
+    fn default() -> Self {
+        RunConfig {
+            output: PathBuf::from("out"),
+            format: "glb".into(),
+            preview: true,
+        }
+    }
+}
+
+/// One `[[job]]`: inputs and the config they run with.
+#[derive(Debug, Clone, PartialEq)]
+pub struct JobConfig {
+    /// Input paths or glob patterns, relative to the working directory.
+    pub inputs: Vec<String>,
+    /// Global sections with this job's overrides applied, validated.
+    pub config: Config,
+}
+
+/// The raw file: stage sections kept as tables so jobs can override single keys. (No
+/// `deny_unknown_fields` here: serde ignores it next to `flatten`. Unknown sections are caught
+/// when the sections are parsed as a [`Config`], which denies them.)
+#[derive(Deserialize)]
+struct RawBatch {
+    #[serde(default)]
+    run: RunConfig,
+    #[serde(default)]
+    job: Vec<RawJob>,
+    #[serde(flatten)]
+    sections: toml::Table,
+}
+
+#[derive(Deserialize)]
+struct RawJob {
+    inputs: Vec<String>,
+    #[serde(flatten)]
+    sections: toml::Table,
+}
+
+impl BatchConfig {
+    /// Reads and validates a batch file.
+    pub fn load(path: &Path) -> Result<BatchConfig, ConfigError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        BatchConfig::parse(path, &text)
+    }
+
+    /// Parses and validates batch text; `path` is only used in messages.
+    pub fn parse(path: &Path, text: &str) -> Result<BatchConfig, ConfigError> {
+        let located = |e: toml::de::Error| {
+            let (line, column) = e.span().map_or((1, 1), |s| line_col(text, s.start));
+            ConfigError::Parse {
+                path: path.to_path_buf(),
+                line,
+                column,
+                message: e.message().trim().to_string(),
+            }
+        };
+        let raw: RawBatch = toml::from_str(text).map_err(located)?;
+        // The global sections on their own, parsed from the text so errors keep their line.
+        let global: Config = toml::from_str(&strip_batch_keys(text)).map_err(located)?;
+        global.validate(path)?;
+        if !["obj", "gltf", "glb"].contains(&raw.run.format.as_str()) {
+            return Err(ConfigError::Invalid {
+                path: path.to_path_buf(),
+                key: "run.format".into(),
+                message: format!(
+                    "`{}`: expected \"obj\", \"gltf\" or \"glb\"",
+                    raw.run.format
+                ),
+            });
+        }
+        if raw.job.is_empty() {
+            return Err(ConfigError::Invalid {
+                path: path.to_path_buf(),
+                key: "job".into(),
+                message: "no [[job]] entries: nothing to run".into(),
+            });
+        }
+        let mut jobs = Vec::with_capacity(raw.job.len());
+        for (i, job) in raw.job.into_iter().enumerate() {
+            let mut merged = raw.sections.clone();
+            for (section, over) in job.sections {
+                let Some(over) = over.as_table() else {
+                    return Err(ConfigError::Invalid {
+                        path: path.to_path_buf(),
+                        key: format!("job[{}].{section}", i + 1),
+                        message: "expected a table of overrides".into(),
+                    });
+                };
+                let base = merged
+                    .entry(section.clone())
+                    .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+                if let Some(t) = base.as_table_mut() {
+                    for (k, v) in over {
+                        t.insert(k.clone(), v.clone());
+                    }
+                }
+            }
+            let config: Config =
+                toml::Value::Table(merged)
+                    .try_into()
+                    .map_err(|e: toml::de::Error| ConfigError::Invalid {
+                        path: path.to_path_buf(),
+                        key: format!("job[{}]", i + 1),
+                        message: e.message().trim().to_string(),
+                    })?;
+            config.validate(path).map_err(|e| match e {
+                ConfigError::Invalid { path, key, message } => ConfigError::Invalid {
+                    path,
+                    key: format!("job[{}].{key}", i + 1),
+                    message,
+                },
+                other => other,
+            })?;
+            if job.inputs.is_empty() {
+                return Err(ConfigError::Invalid {
+                    path: path.to_path_buf(),
+                    key: format!("job[{}].inputs", i + 1),
+                    message: "no inputs".into(),
+                });
+            }
+            jobs.push(JobConfig {
+                inputs: job.inputs,
+                config,
+            });
+        }
+        Ok(BatchConfig { run: raw.run, jobs })
+    }
+}
+
+/// The batch text with `[run]` and `[[job]]` blanked out line for line (so line numbers of the
+/// global sections stay true), for parsing the global sections as a [`Config`].
+fn strip_batch_keys(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    let mut skipping = false;
+    for line in text.lines() {
+        let t = line.trim_start();
+        if t.starts_with('[') {
+            let name = t
+                .trim_start_matches('[')
+                .split([']', '.'])
+                .next()
+                .unwrap_or("")
+                .trim();
+            skipping = name == "run" || name == "job";
+        }
+        if !skipping {
+            out.push_str(line);
+        }
+        out.push('\n');
+    }
+    out
+}
+
 fn line_col(text: &str, offset: usize) -> (usize, usize) {
     let before = &text[..offset.min(text.len())];
     let line = before.matches('\n').count() + 1;

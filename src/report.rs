@@ -292,3 +292,129 @@ pub struct UnwrapReport {
     #[serde(flatten)]
     pub summary: crate::pipeline::UnwrapSummary,
 }
+
+/// Escapes text for HTML.
+fn esc(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}
+
+/// The batch report as one static HTML page: a sortable table of assets (click a header)
+/// with their atlas previews. No server, no external files but the previews next to it.
+pub fn batch_html(r: &crate::pipeline::batch::BatchReport) -> String {
+    use crate::pipeline::batch::Status;
+    let num = |v: Option<&serde_json::Value>, digits: usize| -> (String, String) {
+        match v.and_then(|x| x.as_f64()) {
+            Some(x) => (format!("{x}"), format!("{x:.digits$}")),
+            None => (String::new(), "–".into()),
+        }
+    };
+    let mut rows = String::new();
+    for a in &r.assets {
+        let s = a.summary.as_ref();
+        let get = |path: &[&str]| {
+            let mut v = s?;
+            for p in path {
+                v = v.get(*p)?;
+            }
+            Some(v)
+        };
+        let ms: f64 = get(&["milliseconds"])
+            .and_then(|v| v.as_array())
+            .map_or(0.0, |xs| xs.iter().filter_map(|x| x.as_f64()).sum());
+        let cells = [
+            num(get(&["surface", "faces"]), 0),
+            num(get(&["surface", "genus"]), 0),
+            num(get(&["charts", "charts"]), 0),
+            num(get(&["charts", "seam_edges"]), 0),
+            num(get(&["distortion", "stretch_l2"]), 4),
+            num(get(&["distortion", "stretch_l2_per_chart"]), 4),
+            num(get(&["distortion", "conformal_mean"]), 4),
+            num(get(&["distortion", "flipped_faces"]), 0),
+            num(get(&["overlapping_pairs"]), 0),
+            num(get(&["utilization"]), 3),
+            (format!("{ms}"), format!("{ms:.0}")),
+        ];
+        let status = match a.status {
+            Status::Ok => "ok",
+            Status::UpToDate => "up to date",
+            Status::Failed => "failed",
+        };
+        let preview = a
+            .outputs
+            .iter()
+            .find(|o| o.ends_with("_atlas.png"))
+            .map(|p| {
+                format!(
+                    "<a href=\"{0}\"><img src=\"{0}\" alt=\"atlas of {1}\"></a>",
+                    esc(p),
+                    esc(&a.name)
+                )
+            })
+            .unwrap_or_default();
+        rows.push_str(&format!(
+            "<tr class=\"{cls}\"><td>{name}</td><td>{status}</td>",
+            cls = if a.status == Status::Failed {
+                "bad"
+            } else {
+                ""
+            },
+            name = esc(&a.name),
+        ));
+        for (key, shown) in cells {
+            rows.push_str(&format!(
+                "<td data-v=\"{}\">{}</td>",
+                esc(&key),
+                esc(&shown)
+            ));
+        }
+        rows.push_str(&format!(
+            "<td>{}</td><td class=\"err\">{}</td></tr>\n",
+            preview,
+            esc(a.error.as_deref().unwrap_or(""))
+        ));
+    }
+    let failed = r.failed().count();
+    format!(
+        r#"<!doctype html>
+<html lang="en"><head><meta charset="utf-8"><title>unfold report</title>
+<style>
+body {{ font: 14px system-ui, sans-serif; margin: 1.5em; color: #222; }}
+table {{ border-collapse: collapse; }}
+th, td {{ border: 1px solid #ccc; padding: 4px 8px; text-align: right; vertical-align: middle; }}
+td:first-child, td:nth-child(2), td.err {{ text-align: left; }}
+th {{ background: #eee; cursor: pointer; user-select: none; }}
+tr.bad td {{ background: #fde4e4; }}
+td.err {{ color: #a00; max-width: 40em; }}
+img {{ width: 128px; height: 128px; image-rendering: pixelated; display: block; }}
+</style></head><body>
+<h1>unfold report</h1>
+<p>{config} — {n} assets, {failed} failed{shards}. unfold {version}. Click a column to sort.</p>
+<table id="assets"><thead><tr><th>asset</th><th>status</th><th>faces</th><th>genus</th>
+<th>charts</th><th>seam edges</th><th>stretch L2</th><th>L2 per chart</th><th>conformal</th>
+<th>flips</th><th>overlaps</th><th>utilization</th><th>ms</th><th>atlas</th><th>error</th></tr></thead>
+<tbody>
+{rows}</tbody></table>
+<script>
+document.querySelectorAll('#assets th').forEach((th, col) => th.addEventListener('click', () => {{
+  const body = th.closest('table').tBodies[0];
+  const key = r => {{ const c = r.cells[col]; const v = c.dataset.v; return v !== undefined && v !== '' ? parseFloat(v) : c.textContent; }};
+  const dir = th.dataset.dir === 'up' ? -1 : 1; th.dataset.dir = dir === 1 ? 'up' : 'down';
+  [...body.rows].sort((a, b) => {{ const x = key(a), y = key(b); return (x > y ? 1 : x < y ? -1 : 0) * dir; }})
+    .forEach(r => body.appendChild(r));
+}}));
+</script>
+</body></html>
+"#,
+        config = esc(&r.config),
+        n = r.assets.len(),
+        shards = if r.shards.is_empty() {
+            String::new()
+        } else {
+            format!(" (shards {})", esc(&r.shards.join(", ")))
+        },
+        version = esc(&r.unfold_version),
+    )
+}

@@ -7,6 +7,7 @@
 //! - `samples`: committed samples match their generator and have the topology they promise
 //! - `charts`: segmentation and cutting: disks everywhere, limits, constraints, vs xatlas
 //! - `cli`: command-line behaviour (JSON stability, config errors)
+//! - `run`: the batch pipeline (samples end to end, failure isolation, incremental, jobs, shards)
 
 mod bad_input;
 mod charts;
@@ -16,4 +17,5 @@ mod corpus;
 mod flatten;
 mod fuzz;
 mod roundtrip;
+mod run;
 mod samples;

@@ -205,3 +205,4 @@ pub fn unwrap(asset: &Asset, cfg: &Config) -> Result<Unwrapped, PipelineError> {
         },
     })
 }
+pub mod batch;

@@ -1,0 +1,451 @@
+//! `unfold run`: the asset-build step. A batch file names jobs; every input becomes an asset
+//! that is unwrapped, written and reported on its own, in parallel, so one bad asset never
+//! stops the others.
+//!
+//! Build-step behaviour: an asset whose input bytes (and the files a `.gltf` references) and
+//! effective config are unchanged since the last run is skipped, its key kept in
+//! `OUT/.unfold/`; outputs are written atomically and depend on nothing but the inputs, so
+//! they are byte-identical for any thread count; `--shard K/N` takes a stable subset by a hash
+//! of the asset's name, so a scheduler's array job covers every asset exactly once.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::config::{BatchConfig, Config};
+use crate::mesh::{self, Format};
+use crate::pipeline::UnwrapSummary;
+
+/// Why a batch could not start (per-asset failures are reported, not returned).
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum BatchError {
+    /// A glob pattern is malformed.
+    #[error("job {job}: bad input pattern `{pattern}`: {message}")]
+    Pattern {
+        /// 1-based job.
+        job: usize,
+        /// The pattern.
+        pattern: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// A pattern or path matched nothing.
+    #[error("job {job}: `{pattern}` matches no file")]
+    NoMatch {
+        /// 1-based job.
+        job: usize,
+        /// The pattern.
+        pattern: String,
+    },
+    /// Two inputs would write the same outputs.
+    #[error("{} and {} would both write asset `{name}`", first.display(), second.display())]
+    NameClash {
+        /// The asset name (file stem).
+        name: String,
+        /// One input.
+        first: PathBuf,
+        /// The other.
+        second: PathBuf,
+    },
+    /// The output folder cannot be created.
+    #[error("{}: cannot create output folder: {source}", path.display())]
+    Output {
+        /// The folder.
+        path: PathBuf,
+        /// The OS error.
+        source: std::io::Error,
+    },
+}
+
+/// One input to process.
+#[derive(Debug, Clone)]
+pub struct PlannedAsset {
+    /// Output name (the input's file stem).
+    pub name: String,
+    /// The input mesh.
+    pub input: PathBuf,
+    /// 1-based job it came from.
+    pub job: usize,
+    /// Its effective config.
+    pub config: Config,
+}
+
+/// Expands every job's inputs into assets, sorted by name.
+pub fn plan(batch: &BatchConfig) -> Result<Vec<PlannedAsset>, BatchError> {
+    let mut assets: Vec<PlannedAsset> = Vec::new();
+    for (j, job) in batch.jobs.iter().enumerate() {
+        for pattern in &job.inputs {
+            let paths = glob::glob(pattern).map_err(|e| BatchError::Pattern {
+                job: j + 1,
+                pattern: pattern.clone(),
+                message: e.msg.to_string(),
+            })?;
+            let mut found: Vec<PathBuf> = paths
+                .filter_map(Result::ok)
+                .filter(|p| p.is_file())
+                .collect();
+            found.sort();
+            // A plain path that does not exist is still an asset, so it fails with the
+            // loader's own message, in the report, like any other bad input.
+            if found.is_empty() {
+                if glob::Pattern::escape(pattern) == *pattern {
+                    found.push(PathBuf::from(pattern));
+                } else {
+                    return Err(BatchError::NoMatch {
+                        job: j + 1,
+                        pattern: pattern.clone(),
+                    });
+                }
+            }
+            for input in found {
+                let name = input
+                    .file_stem()
+                    .map(|s| s.to_string_lossy().into_owned())
+                    .unwrap_or_else(|| "asset".into());
+                assets.push(PlannedAsset {
+                    name,
+                    input,
+                    job: j + 1,
+                    config: job.config.clone(),
+                });
+            }
+        }
+    }
+    assets.sort_by(|a, b| a.name.cmp(&b.name).then(a.input.cmp(&b.input)));
+    for w in assets.windows(2) {
+        if w[0].name == w[1].name {
+            return Err(BatchError::NameClash {
+                name: w[0].name.clone(),
+                first: w[0].input.clone(),
+                second: w[1].input.clone(),
+            });
+        }
+    }
+    Ok(assets)
+}
+
+/// Stable 64-bit FNV-1a: shard assignment and content keys must not change between runs,
+/// machines or Rust versions (the std hasher promises none of that).
+fn fnv(bytes: &[u8], mut h: u64) -> u64 {
+    for &b in bytes {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    h
+}
+
+const FNV_SEED: u64 = 0xcbf2_9ce4_8422_2325;
+
+/// Whether `name` belongs to shard `k` of `n` (1-based).
+pub fn in_shard(name: &str, k: u32, n: u32) -> bool {
+    n <= 1 || fnv(name.as_bytes(), FNV_SEED) % n as u64 == (k - 1) as u64
+}
+
+/// The asset's content key: unfold's version, the run settings, the effective config, the
+/// input's bytes and those of the files a `.gltf` references. `None` if the input cannot be
+/// read (the asset will fail and report why).
+fn content_key(asset: &PlannedAsset, run: &crate::config::RunConfig) -> Option<String> {
+    let bytes = std::fs::read(&asset.input).ok()?;
+    let mut h = fnv(env!("CARGO_PKG_VERSION").as_bytes(), FNV_SEED);
+    h = fnv(serde_json::to_string(run).ok()?.as_bytes(), h);
+    h = fnv(serde_json::to_string(&asset.config).ok()?.as_bytes(), h);
+    h = fnv(&bytes, h);
+    if Format::from_path(&asset.input) == Some(Format::Gltf)
+        && let Ok(json) = serde_json::from_slice::<serde_json::Value>(&bytes)
+    {
+        let dir = asset.input.parent().unwrap_or(Path::new("."));
+        for list in ["buffers", "images"] {
+            for item in json[list].as_array().into_iter().flatten() {
+                if let Some(uri) = item["uri"].as_str().filter(|u| !u.starts_with("data:")) {
+                    let referenced = std::fs::read(dir.join(uri)).unwrap_or_default();
+                    h = fnv(uri.as_bytes(), h);
+                    h = fnv(&referenced, h);
+                }
+            }
+        }
+    }
+    Some(format!("{h:016x}"))
+}
+
+/// What happened to one asset.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Status {
+    /// Unwrapped and written.
+    Ok,
+    /// Unchanged since the last run; outputs kept.
+    UpToDate,
+    /// Failed; see `error`.
+    Failed,
+}
+
+/// One asset's line in the batch report.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct AssetEntry {
+    /// Output name.
+    pub name: String,
+    /// The input as given.
+    pub input: String,
+    /// 1-based job.
+    pub job: usize,
+    /// What happened.
+    pub status: Status,
+    /// Why it failed.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub error: Option<String>,
+    /// Files written, relative to the output folder.
+    #[serde(default)]
+    pub outputs: Vec<String>,
+    /// Topology, cleanup, charts, distortion, utilization, timings (from the run that
+    /// produced the outputs).
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub summary: Option<serde_json::Value>,
+    /// Wall time of this run for the asset, ms (zero when up to date).
+    #[serde(default)]
+    pub milliseconds: f64,
+}
+
+/// What the state folder keeps per asset.
+#[derive(Serialize, Deserialize)]
+struct State {
+    key: String,
+    entry: AssetEntry,
+}
+
+/// Runs one asset, never panicking out: a panic in a stage becomes this asset's error.
+fn run_asset(asset: &PlannedAsset, batch: &BatchConfig, out: &Path) -> AssetEntry {
+    let t0 = Instant::now();
+    let state_path = out.join(".unfold").join(format!("{}.json", asset.name));
+    let key = content_key(asset, &batch.run);
+    if let (Some(key), Ok(text)) = (&key, std::fs::read(&state_path))
+        && let Ok(state) = serde_json::from_slice::<State>(&text)
+        && state.key == *key
+        && state.entry.status == Status::Ok
+        && state.entry.outputs.iter().all(|o| out.join(o).is_file())
+    {
+        return AssetEntry {
+            status: Status::UpToDate,
+            milliseconds: 0.0,
+            ..state.entry
+        };
+    }
+    let work =
+        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| process(asset, batch, out)));
+    let result = match work {
+        Ok(r) => r,
+        Err(p) => {
+            let msg = p
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| p.downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "unknown".into());
+            Err(format!("internal error (panic): {msg}"))
+        }
+    };
+    let mut entry = AssetEntry {
+        name: asset.name.clone(),
+        input: asset.input.display().to_string(),
+        job: asset.job,
+        status: Status::Ok,
+        error: None,
+        outputs: Vec::new(),
+        summary: None,
+        milliseconds: 0.0,
+    };
+    match result {
+        Ok((outputs, summary)) => {
+            entry.outputs = outputs;
+            entry.summary = serde_json::to_value(&summary).ok();
+        }
+        Err(e) => {
+            entry.status = Status::Failed;
+            entry.error = Some(e);
+        }
+    }
+    entry.milliseconds = t0.elapsed().as_secs_f64() * 1e3;
+    if let (Some(key), Status::Ok) = (key, entry.status) {
+        let state = State {
+            key,
+            entry: entry.clone(),
+        };
+        // The key is written after the outputs: a crash in between re-runs the asset.
+        let ok = std::fs::create_dir_all(out.join(".unfold")).is_ok()
+            && serde_json::to_vec_pretty(&state)
+                .ok()
+                .is_some_and(|b| crate::fsutil::write_atomically(&state_path, &b).is_ok());
+        if !ok {
+            entry.error = Some(format!(
+                "{}: could not record the content key (the asset will re-run)",
+                state_path.display()
+            ));
+        }
+    }
+    entry
+}
+
+/// Load, unwrap, write: the outputs (relative names) and the summary, or the error with
+/// its whole cause chain.
+fn process(
+    asset: &PlannedAsset,
+    batch: &BatchConfig,
+    out: &Path,
+) -> Result<(Vec<String>, UnwrapSummary), String> {
+    let chain = |e: &dyn std::error::Error| {
+        let mut s = e.to_string();
+        let mut src = e.source();
+        while let Some(c) = src {
+            s.push_str(": ");
+            s.push_str(&c.to_string());
+            src = c.source();
+        }
+        s
+    };
+    let loaded = mesh::load(&asset.input).map_err(|e| chain(&e))?;
+    let done = crate::pipeline::unwrap(&loaded, &asset.config)
+        .map_err(|e| format!("{}: {}", asset.input.display(), chain(&e)))?;
+    let mesh_name = format!("{}.{}", asset.name, batch.run.format);
+    let opts = mesh::WriteOptions {
+        keep_original_uvs: asset.config.output.keep_original_uvs,
+    };
+    mesh::write(&out.join(&mesh_name), &loaded, &done.mesh, opts).map_err(|e| chain(&e))?;
+    let mut outputs = vec![mesh_name];
+    if batch.run.preview {
+        let png = format!("{}_atlas.png", asset.name);
+        let img = crate::preview::atlas_image(
+            done.mesh.uv.as_deref().unwrap_or(&[]),
+            &done.mesh.faces,
+            &done.face_chart,
+            asset.config.pack.resolution,
+            done.summary.pages,
+        );
+        crate::preview::write_png(&out.join(&png), &img).map_err(|e| chain(&e))?;
+        outputs.push(png);
+    }
+    Ok((outputs, done.summary))
+}
+
+/// The whole batch: every asset's entry, in name order.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct BatchReport {
+    /// Layout version of this JSON.
+    pub schema_version: u32,
+    /// unfold's version.
+    pub unfold_version: String,
+    /// The batch file.
+    pub config: String,
+    /// Shards this report covers, as `K/N` each (empty: all assets).
+    #[serde(default)]
+    pub shards: Vec<String>,
+    /// Per asset.
+    pub assets: Vec<AssetEntry>,
+}
+
+impl BatchReport {
+    /// Assets that failed.
+    pub fn failed(&self) -> impl Iterator<Item = &AssetEntry> {
+        self.assets.iter().filter(|a| a.status == Status::Failed)
+    }
+}
+
+/// How to run a batch.
+#[derive(Debug, Clone, Copy)]
+pub struct RunOptions {
+    /// Worker threads (assets and, inside them, charts share this pool).
+    pub jobs: usize,
+    /// `(k, n)`: run only shard k of n (1-based).
+    pub shard: Option<(u32, u32)>,
+}
+
+/// Runs the batch; `log` gets one line per finished asset.
+pub fn run(
+    config_path: &Path,
+    batch: &BatchConfig,
+    opts: RunOptions,
+    log: &(dyn Fn(&AssetEntry, usize, usize) + Sync),
+) -> Result<BatchReport, BatchError> {
+    let mut assets = plan(batch)?;
+    if let Some((k, n)) = opts.shard {
+        assets.retain(|a| in_shard(&a.name, k, n));
+    }
+    let out = batch.run.output.clone();
+    std::fs::create_dir_all(&out).map_err(|source| BatchError::Output {
+        path: out.clone(),
+        source,
+    })?;
+    let total = assets.len();
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(opts.jobs.max(1))
+        .build()
+        .map_err(|e| BatchError::Output {
+            path: out.clone(),
+            source: std::io::Error::other(e),
+        })?;
+    let entries: Vec<AssetEntry> = pool.install(|| {
+        assets
+            .par_iter()
+            .map(|a| {
+                let e = run_asset(a, batch, &out);
+                let i = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+                log(&e, i, total);
+                e
+            })
+            .collect()
+    });
+    Ok(BatchReport {
+        schema_version: crate::report::SCHEMA_VERSION,
+        unfold_version: env!("CARGO_PKG_VERSION").into(),
+        config: config_path.display().to_string(),
+        shards: opts
+            .shard
+            .map(|(k, n)| vec![format!("{k}/{n}")])
+            .unwrap_or_default(),
+        assets: entries,
+    })
+}
+
+/// Combines shard reports: assets from all, in name order; an asset in two reports is kept
+/// once (the later report's entry).
+pub fn merge(reports: Vec<BatchReport>) -> BatchReport {
+    let mut by_name: std::collections::BTreeMap<String, AssetEntry> = Default::default();
+    let mut shards = Vec::new();
+    let mut config = String::new();
+    for r in reports {
+        shards.extend(r.shards);
+        config = r.config;
+        for a in r.assets {
+            by_name.insert(a.name.clone(), a);
+        }
+    }
+    shards.sort();
+    shards.dedup();
+    BatchReport {
+        schema_version: crate::report::SCHEMA_VERSION,
+        unfold_version: env!("CARGO_PKG_VERSION").into(),
+        config,
+        shards,
+        assets: by_name.into_values().collect(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shards_partition_names() {
+        let names: Vec<String> = (0..200).map(|i| format!("asset_{i}")).collect();
+        for n in 1..5 {
+            for name in &names {
+                let owners = (1..=n).filter(|&k| in_shard(name, k, n)).count();
+                assert_eq!(owners, 1, "{name} in {owners} of {n} shards");
+            }
+        }
+        // And the split is not degenerate.
+        let first = names.iter().filter(|s| in_shard(s, 1, 2)).count();
+        assert!((60..140).contains(&first), "{first}");
+    }
+}
