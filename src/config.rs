@@ -74,24 +74,12 @@ pub enum ConfigError {
 impl Config {
     /// Reads and validates a config file.
     pub fn load(path: &Path) -> Result<Config, ConfigError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
-        Config::parse(path, &text)
+        Config::parse(path, &read_text(path)?)
     }
 
     /// Parses and validates config text; `path` is only used in messages.
     pub fn parse(path: &Path, text: &str) -> Result<Config, ConfigError> {
-        let cfg: Config = toml::from_str(text).map_err(|e| {
-            let (line, column) = e.span().map_or((1, 1), |s| line_col(text, s.start));
-            ConfigError::Parse {
-                path: path.to_path_buf(),
-                line,
-                column,
-                message: e.message().trim().to_string(),
-            }
-        })?;
+        let cfg: Config = toml::from_str(text).map_err(|e| located(path, text, e))?;
         cfg.validate(path)?;
         Ok(cfg)
     }
@@ -214,24 +202,12 @@ struct RawJob {
 impl BatchConfig {
     /// Reads and validates a batch file.
     pub fn load(path: &Path) -> Result<BatchConfig, ConfigError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
-        BatchConfig::parse(path, &text)
+        BatchConfig::parse(path, &read_text(path)?)
     }
 
     /// Parses and validates batch text; `path` is only used in messages.
     pub fn parse(path: &Path, text: &str) -> Result<BatchConfig, ConfigError> {
-        let located = |e: toml::de::Error| {
-            let (line, column) = e.span().map_or((1, 1), |s| line_col(text, s.start));
-            ConfigError::Parse {
-                path: path.to_path_buf(),
-                line,
-                column,
-                message: e.message().trim().to_string(),
-            }
-        };
+        let located = |e| located(path, text, e);
         let raw: RawBatch = toml::from_str(text).map_err(located)?;
         // The global sections on their own, parsed from the text so errors keep their line.
         let global: Config = toml::from_str(&strip_batch_keys(text)).map_err(located)?;
@@ -327,6 +303,24 @@ fn strip_batch_keys(text: &str) -> String {
         out.push('\n');
     }
     out
+}
+
+fn read_text(path: &Path) -> Result<String, ConfigError> {
+    std::fs::read_to_string(path).map_err(|source| ConfigError::Io {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+/// A TOML error with its file, line and column.
+fn located(path: &Path, text: &str, e: toml::de::Error) -> ConfigError {
+    let (line, column) = e.span().map_or((1, 1), |s| line_col(text, s.start));
+    ConfigError::Parse {
+        path: path.to_path_buf(),
+        line,
+        column,
+        message: e.message().trim().to_string(),
+    }
 }
 
 fn line_col(text: &str, offset: usize) -> (usize, usize) {
