@@ -252,6 +252,20 @@ struct Spot {
     turn: usize,
 }
 
+/// The best place on `page` over a chart's orientations (searched in parallel): lowest top
+/// edge, then leftmost, then the first turn.
+fn best_spot(page: &Page, turns: &[Oriented], step: i32) -> Option<(i32, i32, usize)> {
+    turns
+        .par_iter()
+        .enumerate()
+        .filter_map(|(k, o)| {
+            page.find(&o.test, step)
+                .map(|(x, y)| (y + o.test.max_y(), x, y, k))
+        })
+        .min()
+        .map(|(_, x, y, k)| (x, y, k))
+}
+
 /// Places the charts (in `order`) at `scale`: into one page when `pages_max` is 1, else into
 /// as many as needed up to `pages_max`. `Err(chart)` names the first chart that found no place.
 fn place_all(
@@ -272,33 +286,12 @@ fn place_all(
     let mut pages: Vec<Page> = vec![Page::new(cfg.resolution)];
     let mut spots: Vec<Option<Spot>> = (0..shapes.len()).map(|_| None).collect();
     for &c in order {
-        let mut placed = None;
-        for (p, page) in pages.iter().enumerate() {
-            // Lowest top edge over the orientations, then leftmost, then the first turn.
-            let best = oriented[c]
-                .par_iter()
-                .enumerate()
-                .filter_map(|(k, o)| {
-                    page.find(&o.test, step)
-                        .map(|(x, y)| ((y + o.test.max_y(), x, k), (x, y, k)))
-                })
-                .min_by_key(|(key, _)| *key);
-            if let Some((_, (x, y, k))) = best {
-                placed = Some((p, x, y, k));
-                break;
-            }
-        }
+        let mut placed = pages.iter().enumerate().find_map(|(p, page)| {
+            best_spot(page, &oriented[c], step).map(|(x, y, k)| (p, x, y, k))
+        });
         if placed.is_none() && pages.len() < pages_max {
             let page = Page::new(cfg.resolution);
-            placed = oriented[c]
-                .iter()
-                .enumerate()
-                .filter_map(|(k, o)| {
-                    page.find(&o.test, step)
-                        .map(|(x, y)| (y + o.test.max_y(), x, y, k))
-                })
-                .min()
-                .map(|(_, x, y, k)| (pages.len(), x, y, k));
+            placed = best_spot(&page, &oriented[c], step).map(|(x, y, k)| (pages.len(), x, y, k));
             pages.push(page);
         }
         let (p, x, y, k) = placed.ok_or(c)?;
