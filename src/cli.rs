@@ -251,13 +251,34 @@ fn run(cli: Cli) -> Result<()> {
             let cfg = unfold::config::BatchConfig::load(&config)?;
             let jobs =
                 jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+            // On a terminal, one progress line redrawn in place and failures kept above it;
+            // otherwise (CI logs, pipes) one plain line per asset.
+            let tty = std::io::IsTerminal::is_terminal(&std::io::stderr());
+            let failed_so_far = std::sync::atomic::AtomicUsize::new(0);
             let log = |e: &batch::AssetEntry, i: usize, n: usize| {
                 let what = match e.status {
                     Status::Ok => format!("ok ({:.0} ms)", e.milliseconds),
                     Status::UpToDate => "up to date".into(),
                     Status::Failed => format!("FAILED: {}", e.error.as_deref().unwrap_or("")),
                 };
-                eprintln!("[{i}/{n}] {}: {what}", e.name);
+                if !tty {
+                    eprintln!("[{i}/{n}] {}: {what}", e.name);
+                    return;
+                }
+                if e.status == Status::Failed {
+                    failed_so_far.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                    eprintln!("\r\x1b[2K{}: {what}", e.name);
+                }
+                let width = 30;
+                let filled = (i * width).checked_div(n).unwrap_or(width);
+                eprint!(
+                    "\r\x1b[2K[{}{}] {i}/{n} assets, {} failed, last: {}{}",
+                    "#".repeat(filled),
+                    " ".repeat(width - filled),
+                    failed_so_far.load(std::sync::atomic::Ordering::Relaxed),
+                    e.name,
+                    if i == n { "\n" } else { "" }
+                );
             };
             let rep = batch::run(&config, &cfg, batch::RunOptions { jobs, shard }, &log)
                 .with_context(|| config.display().to_string())?;
