@@ -299,7 +299,9 @@ pub struct RasterCheck {
 /// `resolution` and checks that every two charts keep `padding` empty texels between their
 /// footprints. This is the packer's guarantee, checked independently of the packer on the
 /// UVs that are written; the footprint is the packer's own definition
-/// ([`crate::pack`]: every texel within half a texel of a triangle).
+/// ([`crate::pack`]: every texel within half a texel of a triangle). Triangles of zero UV area
+/// (faces cleanup set aside, put on a point of their host) cover nothing, as in
+/// `atlas_eval.py`.
 pub fn atlas_raster(
     tris: &[[[f64; 2]; 3]],
     chart: &[u32],
@@ -317,7 +319,10 @@ pub fn atlas_raster(
     let charts = chart.iter().map(|&c| c as usize + 1).max().unwrap_or(0);
     let mut members: Vec<Vec<usize>> = vec![Vec::new(); charts];
     for (f, &c) in chart.iter().enumerate() {
-        members[c as usize].push(f);
+        let [a, b, d] = tris[f];
+        if orient(a, b, d) != 0.0 {
+            members[c as usize].push(f);
+        }
     }
     let cells = (pages * n * n) as usize;
     let mut label = vec![u32::MAX; cells];

@@ -1,6 +1,8 @@
 //! The stages wired together for one asset: clean → topology → segment → cut → flatten →
 //! pack → output mesh. Library callers (and the CLI's `unwrap`) use [`unwrap`]; the batch
-//! runner will call it per asset.
+//! runner ([`batch`]) calls it per asset.
+
+pub mod batch;
 
 use std::time::Instant;
 
@@ -133,6 +135,12 @@ pub fn unwrap(asset: &Asset, cfg: &Config) -> Result<Unwrapped, PipelineError> {
             chart_of_face[surface.face_source[sf as usize] as usize] = c as u32;
         }
     }
+    // A set-aside face sits on a point of its host, so it belongs to the host's chart.
+    for s in &cleanup.set_aside {
+        if let Some(h) = s.host {
+            chart_of_face[s.face as usize] = chart_of_face[h as usize];
+        }
+    }
     let uv = out.uv.as_deref().unwrap_or(&[]);
     let xyz: Vec<[[f64; 3]; 3]> = out
         .faces
@@ -205,4 +213,3 @@ pub fn unwrap(asset: &Asset, cfg: &Config) -> Result<Unwrapped, PipelineError> {
         },
     })
 }
-pub mod batch;

@@ -471,3 +471,28 @@ fn overlap_counter_finds_what_the_checker_finds_on_an_overlapping_atlas() {
     assert!(theirs > 0, "the reference atlas no longer overlaps");
     assert_eq!(ours, theirs);
 }
+
+#[test]
+fn duplicate_faces_set_aside_on_other_charts_keep_the_atlas_valid() {
+    // Faces cleanup sets aside sit on a point of their host; the padding check must see them
+    // as part of the host's chart, not as a neighbour closer than the padding.
+    let dir = temp_dir("unwrap-duplicates");
+    let torus = Path::new(env!("CARGO_MANIFEST_DIR")).join("samples/torus.obj");
+    let text = std::fs::read_to_string(torus).unwrap();
+    let faces: Vec<&str> = text.lines().filter(|l| l.starts_with("f ")).collect();
+    let extra = [
+        faces[faces.len() / 3],
+        faces[faces.len() / 2],
+        faces[faces.len() - 1],
+    ];
+    let src = dir.join("torus_dup.obj");
+    std::fs::write(&src, format!("{text}{}\n", extra.join("\n"))).unwrap();
+    let out = dir.join("out.obj");
+    let o = unfold(&["unwrap", src.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
