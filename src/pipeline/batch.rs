@@ -139,9 +139,9 @@ fn fnv(bytes: &[u8], mut h: u64) -> u64 {
 
 const FNV_SEED: u64 = 0xcbf2_9ce4_8422_2325;
 
-/// Whether `name` belongs to shard `k` of `n` (1-based).
+/// Whether `name` belongs to shard `k` of `n` (1-based; a `k` outside 1..=n holds nothing).
 pub fn in_shard(name: &str, k: u32, n: u32) -> bool {
-    n <= 1 || fnv(name.as_bytes(), FNV_SEED) % n as u64 == (k - 1) as u64
+    n <= 1 || (1..=n).contains(&k) && fnv(name.as_bytes(), FNV_SEED) % n as u64 == (k - 1) as u64
 }
 
 /// The asset's content key: unfold's version, the run settings, the effective config, the
