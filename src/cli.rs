@@ -2,6 +2,8 @@
 //! library's typed settings, runs, and turns errors into one clear line and an exit code:
 //! 0 success, 1 failure, 2 usage error (clap's own).
 
+mod progress;
+
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -62,6 +64,9 @@ enum Command {
         /// Write a PNG of the atlas layout here (charts in colours, outlined).
         #[arg(long)]
         preview: Option<PathBuf>,
+        /// Write a PNG of the mesh rendered with a checkerboard through its new UVs here.
+        #[arg(long)]
+        checker: Option<PathBuf>,
     },
     /// Run a batch file: every job's inputs unwrapped, written, previewed and reported, in
     /// parallel; unchanged assets are skipped. Exit 1 if any asset failed.
@@ -172,6 +177,7 @@ fn run(cli: Cli) -> Result<()> {
             config,
             report,
             preview,
+            checker,
         } => {
             let mut cfg = load_config(config.as_deref())?;
             if let Some(r) = resolution {
@@ -214,6 +220,14 @@ fn run(cli: Cli) -> Result<()> {
                 );
                 unfold::preview::write_png(png, &img)?;
             }
+            if let Some(png) = &checker {
+                let img = unfold::preview::checker_render_output(
+                    &asset.mesh,
+                    &done.mesh,
+                    unfold::preview::CHECKER_SIZE,
+                );
+                unfold::preview::write_png(png, &img)?;
+            }
             let s = &done.summary;
             // Metrics are absent when no face has area (a mesh of degenerate faces only).
             let f = |v: Option<f64>| v.map_or_else(|| "n/a".to_string(), |x| format!("{x:.4}"));
@@ -251,37 +265,11 @@ fn run(cli: Cli) -> Result<()> {
             let cfg = unfold::config::BatchConfig::load(&config)?;
             let jobs =
                 jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-            // On a terminal, one progress line redrawn in place and failures kept above it;
-            // otherwise (CI logs, pipes) one plain line per asset.
-            let tty = std::io::IsTerminal::is_terminal(&std::io::stderr());
-            let failed_so_far = std::sync::atomic::AtomicUsize::new(0);
-            let log = |e: &batch::AssetEntry, i: usize, n: usize| {
-                let what = match e.status {
-                    Status::Ok => format!("ok ({:.0} ms)", e.milliseconds),
-                    Status::UpToDate => "up to date".into(),
-                    Status::Failed => format!("FAILED: {}", e.error.as_deref().unwrap_or("")),
-                };
-                if !tty {
-                    eprintln!("[{i}/{n}] {}: {what}", e.name);
-                    return;
-                }
-                if e.status == Status::Failed {
-                    failed_so_far.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                    eprintln!("\r\x1b[2K{}: {what}", e.name);
-                }
-                let width = 30;
-                let filled = (i * width).checked_div(n).unwrap_or(width);
-                eprint!(
-                    "\r\x1b[2K[{}{}] {i}/{n} assets, {} failed, last: {}{}",
-                    "#".repeat(filled),
-                    " ".repeat(width - filled),
-                    failed_so_far.load(std::sync::atomic::Ordering::Relaxed),
-                    e.name,
-                    if i == n { "\n" } else { "" }
-                );
-            };
-            let rep = batch::run(&config, &cfg, batch::RunOptions { jobs, shard }, &log)
+            let progress = progress::BatchProgress::for_stderr();
+            let observe = |p: batch::Progress<'_>| progress.observe(p);
+            let rep = batch::run(&config, &cfg, batch::RunOptions { jobs, shard }, &observe)
                 .with_context(|| config.display().to_string())?;
+            progress.finish();
             let name = match shard {
                 Some((k, n)) => format!("report-shard-{k}-of-{n}.json"),
                 None => "report.json".into(),

@@ -342,18 +342,19 @@ pub fn batch_html(r: &crate::pipeline::batch::BatchReport) -> String {
             Status::UpToDate => "up to date",
             Status::Failed => "failed",
         };
-        let preview = a
-            .outputs
-            .iter()
-            .find(|o| o.ends_with("_atlas.png"))
-            .map(|p| {
-                format!(
-                    "<a href=\"{0}\"><img src=\"{0}\" alt=\"atlas of {1}\"></a>",
-                    esc(p),
-                    esc(&a.name)
-                )
-            })
-            .unwrap_or_default();
+        let picture = |suffix: &str, what: &str| {
+            a.outputs
+                .iter()
+                .find(|o| o.ends_with(suffix))
+                .map(|p| {
+                    format!(
+                        "<a href=\"{0}\"><img src=\"{0}\" alt=\"{what} of {1}\"></a>",
+                        esc(p),
+                        esc(&a.name)
+                    )
+                })
+                .unwrap_or_default()
+        };
         rows.push_str(&format!(
             "<tr class=\"{cls}\"><td>{name}</td><td>{status}</td>",
             cls = if a.status == Status::Failed {
@@ -371,8 +372,9 @@ pub fn batch_html(r: &crate::pipeline::batch::BatchReport) -> String {
             ));
         }
         rows.push_str(&format!(
-            "<td>{}</td><td class=\"err\">{}</td></tr>\n",
-            preview,
+            "<td>{}</td><td>{}</td><td class=\"err\">{}</td></tr>\n",
+            picture("_atlas.png", "atlas"),
+            picture("_checker.png", "checkerboard render"),
             esc(a.error.as_deref().unwrap_or(""))
         ));
     }
@@ -394,7 +396,7 @@ img {{ width: 128px; height: 128px; image-rendering: pixelated; display: block; 
 <p>{config} — {n} assets, {failed} failed{shards}. unfold {version}. Click a column to sort.</p>
 <table id="assets"><thead><tr><th>asset</th><th>status</th><th>faces</th><th>genus</th>
 <th>charts</th><th>seam edges</th><th>stretch L2</th><th>L2 per chart</th><th>conformal</th>
-<th>flips</th><th>overlaps</th><th>utilization</th><th>ms</th><th>atlas</th><th>error</th></tr></thead>
+<th>flips</th><th>overlaps</th><th>utilization</th><th>ms</th><th>atlas</th><th>checker</th><th>error</th></tr></thead>
 <tbody>
 {rows}</tbody></table>
 <script>

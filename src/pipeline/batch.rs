@@ -16,7 +16,36 @@ use serde::{Deserialize, Serialize};
 
 use crate::config::{BatchConfig, Config};
 use crate::mesh::{self, Format};
-use crate::pipeline::UnwrapSummary;
+use crate::pipeline::{Stage, UnwrapSummary};
+
+/// What [`run`] tells its caller while it works (for progress bars and log lines).
+#[derive(Debug, Clone, Copy)]
+pub enum Progress<'a> {
+    /// The batch has `total` assets (after sharding); sent once, first.
+    Planned {
+        /// Assets to consider.
+        total: usize,
+    },
+    /// `asset` finished `stage` (sent from worker threads, stages of one asset in order).
+    Stage {
+        /// Asset name.
+        asset: &'a str,
+        /// The stage it finished.
+        stage: Stage,
+    },
+    /// An asset is done, whatever its status; `done` of `total` so far.
+    Asset {
+        /// Its report entry.
+        entry: &'a AssetEntry,
+        /// Assets done so far, this one included.
+        done: usize,
+        /// Assets in the batch.
+        total: usize,
+    },
+}
+
+/// The observer [`run`] calls; shared by the worker threads.
+pub type Observer<'o> = dyn Fn(Progress<'_>) + Sync + 'o;
 
 /// Why a batch could not start (per-asset failures are reported, not returned).
 #[derive(Debug, thiserror::Error)]
@@ -147,9 +176,14 @@ pub fn in_shard(name: &str, k: u32, n: u32) -> bool {
 /// The asset's content key: unfold's version, the run settings, the effective config, the
 /// input's bytes and those of the files a `.gltf` references. `None` if the input cannot be
 /// read (the asset will fail and report why).
+/// Raised whenever what an asset writes changes within one crate version (a new output file,
+/// a different encoding), so outputs recorded by an older build are not taken as up to date.
+const OUTPUT_REVISION: u32 = 2;
+
 fn content_key(asset: &PlannedAsset, run: &crate::config::RunConfig) -> Option<String> {
     let bytes = std::fs::read(&asset.input).ok()?;
     let mut h = fnv(env!("CARGO_PKG_VERSION").as_bytes(), FNV_SEED);
+    h = fnv(&OUTPUT_REVISION.to_le_bytes(), h);
     h = fnv(serde_json::to_string(run).ok()?.as_bytes(), h);
     h = fnv(serde_json::to_string(&asset.config).ok()?.as_bytes(), h);
     h = fnv(&bytes, h);
@@ -216,7 +250,12 @@ struct State {
 }
 
 /// Runs one asset, never panicking out: a panic in a stage becomes this asset's error.
-fn run_asset(asset: &PlannedAsset, batch: &BatchConfig, out: &Path) -> AssetEntry {
+fn run_asset(
+    asset: &PlannedAsset,
+    batch: &BatchConfig,
+    out: &Path,
+    observe: &Observer<'_>,
+) -> AssetEntry {
     let t0 = Instant::now();
     let state_path = out.join(".unfold").join(format!("{}.json", asset.name));
     let key = content_key(asset, &batch.run);
@@ -232,8 +271,14 @@ fn run_asset(asset: &PlannedAsset, batch: &BatchConfig, out: &Path) -> AssetEntr
             ..state.entry
         };
     }
-    let work =
-        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| process(asset, batch, out)));
+    let work = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        process(asset, batch, out, &|stage| {
+            observe(Progress::Stage {
+                asset: &asset.name,
+                stage,
+            })
+        })
+    }));
     let result = match work {
         Ok(r) => r,
         Err(p) => {
@@ -292,6 +337,7 @@ fn process(
     asset: &PlannedAsset,
     batch: &BatchConfig,
     out: &Path,
+    stage_done: &dyn Fn(Stage),
 ) -> Result<(Vec<String>, UnwrapSummary), String> {
     let chain = |e: &dyn std::error::Error| {
         let mut s = e.to_string();
@@ -304,7 +350,8 @@ fn process(
         s
     };
     let loaded = mesh::load(&asset.input).map_err(|e| chain(&e))?;
-    let done = crate::pipeline::unwrap(&loaded, &asset.config)
+    stage_done(Stage::Load);
+    let done = crate::pipeline::unwrap_observed(&loaded, &asset.config, stage_done)
         .map_err(|e| format!("{}: {}", asset.input.display(), chain(&e)))?;
     let mesh_name = format!("{}.{}", asset.name, batch.run.format);
     let opts = mesh::WriteOptions {
@@ -323,7 +370,16 @@ fn process(
         );
         crate::preview::write_png(&out.join(&png), &img).map_err(|e| chain(&e))?;
         outputs.push(png);
+        let checker = format!("{}_checker.png", asset.name);
+        let img = crate::preview::checker_render_output(
+            &loaded.mesh,
+            &done.mesh,
+            crate::preview::CHECKER_SIZE,
+        );
+        crate::preview::write_png(&out.join(&checker), &img).map_err(|e| chain(&e))?;
+        outputs.push(checker);
     }
+    stage_done(Stage::Write);
     Ok((outputs, done.summary))
 }
 
@@ -359,12 +415,12 @@ pub struct RunOptions {
     pub shard: Option<(u32, u32)>,
 }
 
-/// Runs the batch; `log` gets one line per finished asset.
+/// Runs the batch, telling `observe` what it does as it goes.
 pub fn run(
     config_path: &Path,
     batch: &BatchConfig,
     opts: RunOptions,
-    log: &(dyn Fn(&AssetEntry, usize, usize) + Sync),
+    observe: &Observer<'_>,
 ) -> Result<BatchReport, BatchError> {
     let mut assets = plan(batch)?;
     if let Some((k, n)) = opts.shard {
@@ -376,6 +432,7 @@ pub fn run(
         source,
     })?;
     let total = assets.len();
+    observe(Progress::Planned { total });
     let done = std::sync::atomic::AtomicUsize::new(0);
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(opts.jobs.max(1))
@@ -388,9 +445,13 @@ pub fn run(
         assets
             .par_iter()
             .map(|a| {
-                let e = run_asset(a, batch, &out);
+                let e = run_asset(a, batch, &out, observe);
                 let i = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
-                log(&e, i, total);
+                observe(Progress::Asset {
+                    entry: &e,
+                    done: i,
+                    total,
+                });
                 e
             })
             .collect()

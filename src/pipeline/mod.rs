@@ -96,16 +96,71 @@ pub struct Unwrapped {
     pub face_chart: Vec<u32>,
 }
 
+/// A stage of one asset's build, as progress reports name it. The batch runner adds the
+/// stages around [`unwrap`] (loading the file, writing the outputs).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Stage {
+    /// Reading and decoding the input file.
+    Load,
+    /// Cleanup and topology.
+    Clean,
+    /// Segmentation into charts.
+    Segment,
+    /// Cutting, flattening, validation and repair.
+    Flatten,
+    /// Packing and verifying the atlas.
+    Pack,
+    /// Writing the mesh and previews.
+    Write,
+}
+
+impl Stage {
+    /// Every stage, in the order an asset passes them.
+    pub const ALL: [Stage; 6] = [
+        Stage::Load,
+        Stage::Clean,
+        Stage::Segment,
+        Stage::Flatten,
+        Stage::Pack,
+        Stage::Write,
+    ];
+
+    /// Lower-case name, for progress lines and logs.
+    pub fn name(self) -> &'static str {
+        match self {
+            Stage::Load => "load",
+            Stage::Clean => "clean",
+            Stage::Segment => "segment",
+            Stage::Flatten => "flatten",
+            Stage::Pack => "pack",
+            Stage::Write => "write",
+        }
+    }
+}
+
 /// Unwraps one asset with `cfg`.
 pub fn unwrap(asset: &Asset, cfg: &Config) -> Result<Unwrapped, PipelineError> {
+    unwrap_observed(asset, cfg, &|_| {})
+}
+
+/// [`unwrap`], calling `stage_done` as each stage finishes, so a caller can draw progress
+/// without the library owning a terminal.
+pub fn unwrap_observed(
+    asset: &Asset,
+    cfg: &Config,
+    stage_done: &dyn Fn(Stage),
+) -> Result<Unwrapped, PipelineError> {
     let mesh = &asset.mesh;
     let t0 = Instant::now();
     let (surface, cleanup) = clean::clean(mesh, &cfg.cleanup)?;
     let topo = Topology::build(&surface.faces, surface.positions.len())?;
+    stage_done(Stage::Clean);
     let t1 = Instant::now();
     let charts = segment::segment(mesh, &surface, &topo, &cfg.segment);
+    stage_done(Stage::Segment);
     let t2 = Instant::now();
     let flat = param::flatten(mesh, &surface, &topo, &charts, &cfg.segment, &cfg.param)?;
+    stage_done(Stage::Flatten);
     let t3 = Instant::now();
     let shapes: Vec<pack::ChartShape> = flat
         .uv
@@ -179,6 +234,7 @@ pub fn unwrap(asset: &Asset, cfg: &Config) -> Result<Unwrapped, PipelineError> {
             padding_violations: raster.padding_violations,
         });
     }
+    stage_done(Stage::Pack);
     let chart_summary = crate::report::measure_cut(
         mesh,
         &surface,

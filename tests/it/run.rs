@@ -87,7 +87,11 @@ fn the_samples_config_runs_end_to_end() {
     assert_eq!(st.len(), 5, "{st:?}");
     for (name, s) in &st {
         assert!(s == "ok" || s == "up_to_date", "{name}: {s}");
-        for f in [format!("{name}.glb"), format!("{name}_atlas.png")] {
+        for f in [
+            format!("{name}.glb"),
+            format!("{name}_atlas.png"),
+            format!("{name}_checker.png"),
+        ] {
             assert!(out.join(&f).is_file(), "{f} missing");
         }
         // The written mesh loads, and every UV is in the unit square.
@@ -200,7 +204,7 @@ fn outputs_match_for_any_jobs_and_shards_cover_every_asset_once() {
         Some(0)
     );
     let (oa, ob) = (outputs(&a), outputs(&b));
-    assert_eq!(oa.len(), 10);
+    assert_eq!(oa.len(), 15, "mesh, atlas and checker per asset");
     for (name, bytes) in &oa {
         assert!(
             ob.get(name) == Some(bytes),
@@ -274,4 +278,109 @@ fn batch_config_errors_name_the_file_line_and_key() {
         );
         assert!(!err.contains("panicked"));
     }
+}
+
+/// The browser for the report check: `UNFOLD_CHROMIUM`, else Debian's chromium.
+fn chromium() -> Option<PathBuf> {
+    std::env::var_os("UNFOLD_CHROMIUM")
+        .map(PathBuf::from)
+        .or_else(|| Some(PathBuf::from("/usr/bin/chromium")))
+        .filter(|p| p.is_file())
+}
+
+#[test]
+fn the_report_renders_in_headless_chromium() {
+    let Some(browser) = chromium() else {
+        // CI installs chromium and sets UNFOLD_REQUIRE_BROWSER, so there this cannot pass
+        // by skipping; on a developer machine without it, say so.
+        assert!(
+            std::env::var_os("UNFOLD_REQUIRE_BROWSER").is_none(),
+            "UNFOLD_REQUIRE_BROWSER is set but no chromium was found (UNFOLD_CHROMIUM or /usr/bin/chromium)"
+        );
+        eprintln!("skipped: no chromium (apt-get install chromium, or set UNFOLD_CHROMIUM)");
+        return;
+    };
+    let dir = temp_dir("report_chromium");
+    let out = dir.join("out");
+    let batch = samples_batch(&dir, &out);
+    let o = unfold(&["run", batch.to_str().unwrap()]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let page = format!("file://{}", out.join("report.html").display());
+    let flags = [
+        "--headless",
+        "--no-sandbox",
+        "--disable-gpu",
+        "--disable-quic",
+        "--no-first-run",
+        "--disable-background-networking",
+        "--disable-component-update",
+        "--disable-sync",
+        "--hide-scrollbars",
+    ];
+    let profile = format!("--user-data-dir={}", dir.join("profile").display());
+    let browse = |extra: &[&str]| {
+        let o = std::process::Command::new(&browser)
+            .args(flags)
+            .arg(&profile)
+            .args(extra)
+            .arg(&page)
+            .output()
+            .expect("start chromium");
+        assert!(
+            o.status.success(),
+            "chromium: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        o.stdout
+    };
+    // The table as the browser built it: a header and a row per asset, with both pictures.
+    let dom = String::from_utf8(browse(&["--dump-dom"])).expect("DOM is text");
+    assert_eq!(dom.matches("<tr").count(), 6, "{dom}");
+    for name in [
+        "torus",
+        "genus2",
+        "cylinder_open",
+        "bumpy_sphere_low",
+        "crate",
+    ] {
+        assert!(dom.contains(&format!("src=\"{name}_atlas.png\"")), "{name}");
+        assert!(
+            dom.contains(&format!("src=\"{name}_checker.png\"")),
+            "{name}"
+        );
+    }
+    // The page as drawn: not blank, and the pictures really loaded (their near-black
+    // background covers a good share of the table; a broken image shows only alt text).
+    let shot = dir.join("shot.png");
+    browse(&[
+        &format!("--screenshot={}", shot.display()),
+        "--window-size=1600,1000",
+    ]);
+    let img = image::open(&shot).expect("screenshot is a PNG").to_rgb8();
+    let dark = img
+        .pixels()
+        .filter(|p| {
+            p.0.iter()
+                .zip([24u8, 24, 28])
+                .all(|(&a, b)| a.abs_diff(b) <= 4)
+        })
+        .count();
+    let light = img
+        .pixels()
+        .filter(|p| p.0.iter().all(|&c| c > 200))
+        .count();
+    let total = (img.width() * img.height()) as usize;
+    assert!(
+        dark > total / 50,
+        "{dark} of {total} pixels are picture background"
+    );
+    assert!(
+        light > total / 4,
+        "{light} of {total} pixels are page background"
+    );
 }
