@@ -14,6 +14,8 @@
 
 use std::collections::BinaryHeap;
 
+use rayon::prelude::*;
+
 use crate::geom::{MinDist, dist2, norm, sub};
 use crate::mesh::clean::Surface;
 use crate::mesh::topology::{self, NONE, Topology, TopologyError, fan_classes};
@@ -77,18 +79,44 @@ pub enum CutError {
 
 /// Cuts every chart into a disk.
 pub fn cut(surface: &Surface, topo: &Topology, charts: &Charts) -> Result<Cut, CutError> {
+    cut_cached(surface, topo, charts, &mut CutCache::default())
+}
+
+/// Charts already cut, by their surface faces. A chart's cut depends on its faces alone, so
+/// the repair loop, which re-cuts the whole surface after splitting a few charts, pays only
+/// for the charts it changed.
+#[derive(Debug, Default)]
+pub struct CutCache(crate::hash::FastMap<Vec<u32>, (ChartMesh, Vec<u32>)>);
+
+/// [`cut`], reusing (and filling) `cache`. Charts are cut in parallel; the result is the same
+/// for any thread count.
+pub fn cut_cached(
+    surface: &Surface,
+    topo: &Topology,
+    charts: &Charts,
+    cache: &mut CutCache,
+) -> Result<Cut, CutError> {
     let charts = &connected_charts(&topo.twin, charts);
     let mut members: Vec<Vec<u32>> = vec![Vec::new(); charts.count as usize];
     for (f, &c) in charts.face_chart.iter().enumerate() {
         members[c as usize].push(f as u32);
     }
+    let results: Vec<Result<(ChartMesh, Vec<u32>), CutError>> = members
+        .par_iter()
+        .enumerate()
+        .map(|(c, faces)| match cache.0.get(faces) {
+            Some(hit) => Ok(hit.clone()),
+            None => cut_chart(surface, topo, charts, c as u32, faces),
+        })
+        .collect();
     let mut out = Vec::with_capacity(members.len());
     let mut seams: Vec<u32> = crate::segment::chart_borders(&topo.twin, charts);
     let mut interior_cuts = 0;
-    for (c, faces) in members.iter().enumerate() {
-        let (mesh, cuts) = cut_chart(surface, topo, charts, c as u32, faces)?;
+    for (faces, r) in members.into_iter().zip(results) {
+        let (mesh, cuts) = r?;
         interior_cuts += cuts.len();
-        seams.extend(cuts);
+        seams.extend_from_slice(&cuts);
+        cache.0.entry(faces).or_insert_with(|| (mesh.clone(), cuts));
         out.push(mesh);
     }
     seams.sort_unstable();

@@ -178,8 +178,9 @@ pub fn flatten(
     let mut repaired_initial = vec![false; initial_count];
     let mut cache: crate::hash::FastMap<Vec<u32>, Option<Attempt>> =
         crate::hash::FastMap::default();
+    let mut cut_cache = cut::CutCache::default();
     loop {
-        let c = cut::cut(surface, topo, &labels)?;
+        let c = cut::cut_cached(surface, topo, &labels, &mut cut_cache)?;
         labels = cut::connected_charts(&topo.twin, &labels);
         // Charts a previous round already flattened (same faces, hence the same cut) are
         // not solved again: repair rounds only pay for the pieces they changed.

@@ -12,6 +12,8 @@
 //! first step at which some triangle would flip (a quadratic in the step length per
 //! triangle), so the map stays flip-free throughout. L-BFGS gives the directions.
 
+use rayon::prelude::*;
+
 use crate::geom::{cross, dot, norm, normalize, sub};
 
 /// Per-triangle constants: the inverse of the triangle's local-frame edge matrix, its area.
@@ -68,7 +70,7 @@ fn jac(t: &Tri, uv: &[[f64; 2]]) -> [f64; 4] {
 }
 
 /// Energy of one triangle and, when `grad` is given, its gradient added into it.
-fn tri_energy(t: &Tri, uv: &[[f64; 2]], eps: f64, grad: Option<&mut [[f64; 2]]>) -> f64 {
+fn tri_energy(t: &Tri, uv: &[[f64; 2]], eps: f64, grad: Option<&mut [[f64; 2]; 3]>) -> f64 {
     let [p, q, r, s] = jac(t, uv);
     let d = p * s - q * r;
     if d <= 0.0 {
@@ -95,21 +97,73 @@ fn tri_energy(t: &Tri, uv: &[[f64; 2]], eps: f64, grad: Option<&mut [[f64; 2]]>)
         for (comp, (dx, dy)) in [(0usize, (de[0], de[1])), (1, (de[2], de[3]))] {
             let g2 = dx * m[0][0] + dy * m[0][1];
             let g3 = dx * m[1][0] + dy * m[1][1];
-            g[t.v[1]][comp] += g2;
-            g[t.v[2]][comp] += g3;
-            g[t.v[0]][comp] -= g2 + g3;
+            g[1][comp] = g2;
+            g[2][comp] = g3;
+            g[0][comp] = -(g2 + g3);
         }
     }
     e
 }
 
+/// Charts with at least this many triangles evaluate their energy on several threads. The
+/// largest chart of a scan is the critical path of flattening; small charts already run in
+/// parallel with each other.
+const PARALLEL_TRIS: usize = 4096;
+
+/// Triangles per parallel work item: fixed, so the split never depends on the thread count.
+const CHUNK: usize = 1024;
+
 fn energy(tris: &[Tri], uv: &[[f64; 2]], eps: f64) -> f64 {
-    tris.iter().map(|t| tri_energy(t, uv, eps, None)).sum()
+    if tris.len() < PARALLEL_TRIS {
+        return tris.iter().map(|t| tri_energy(t, uv, eps, None)).sum();
+    }
+    // Per-triangle terms in parallel, summed in triangle order: the same bits as the serial
+    // sum, whatever the thread count.
+    let mut terms = vec![0.0; tris.len()];
+    terms
+        .par_chunks_mut(CHUNK)
+        .zip(tris.par_chunks(CHUNK))
+        .for_each(|(out, ts)| {
+            for (o, t) in out.iter_mut().zip(ts) {
+                *o = tri_energy(t, uv, eps, None);
+            }
+        });
+    terms.iter().sum()
 }
 
 fn gradient(tris: &[Tri], uv: &[[f64; 2]], eps: f64, g: &mut [[f64; 2]]) -> f64 {
     g.iter_mut().for_each(|x| *x = [0.0; 2]);
-    tris.iter().map(|t| tri_energy(t, uv, eps, Some(g))).sum()
+    let scatter = |g: &mut [[f64; 2]], t: &Tri, corner: &[[f64; 2]; 3]| {
+        for (k, &v) in t.v.iter().enumerate() {
+            g[v][0] += corner[k][0];
+            g[v][1] += corner[k][1];
+        }
+    };
+    let mut e = 0.0;
+    if tris.len() < PARALLEL_TRIS {
+        for t in tris {
+            let mut corner = [[0.0; 2]; 3];
+            e += tri_energy(t, uv, eps, Some(&mut corner));
+            scatter(g, t, &corner);
+        }
+        return e;
+    }
+    // Each triangle's energy and corner gradients in parallel, then added up in triangle
+    // order: the same sums as the serial loop, whatever the thread count.
+    let mut terms: Vec<(f64, [[f64; 2]; 3])> = vec![(0.0, [[0.0; 2]; 3]); tris.len()];
+    terms
+        .par_chunks_mut(CHUNK)
+        .zip(tris.par_chunks(CHUNK))
+        .for_each(|(out, ts)| {
+            for ((te, corner), t) in out.iter_mut().zip(ts) {
+                *te = tri_energy(t, uv, eps, Some(corner));
+            }
+        });
+    for (t, (te, corner)) in tris.iter().zip(&terms) {
+        e += te;
+        scatter(g, t, corner);
+    }
+    e
 }
 
 /// The largest step along `dir` before some triangle's orientation flips (∞ if none).
