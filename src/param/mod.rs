@@ -33,8 +33,9 @@ pub const MAX_SPLIT_DEPTH: u32 = 6;
 #[derive(Debug, Clone, Copy, PartialEq, serde::Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ParamConfig {
-    /// A chart whose LSCM map has a Sander L2 stretch (chart normalised to its own area) above
-    /// this is split and flattened again, within the split-depth limit; 0 turns it off.
+    /// A chart whose finished map (LSCM, then the refinement) has a Sander L2 stretch (chart
+    /// normalised to its own area) above this is split and flattened again, within the
+    /// split-depth limit; 0 turns it off.
     pub max_chart_stretch: f64,
     /// ε of the distortion energy (eq. 9 of the seed paper): 1 weighs only angle
     /// preservation, 0 only area preservation.
@@ -46,7 +47,7 @@ pub struct ParamConfig {
 impl Default for ParamConfig {
     fn default() -> Self {
         ParamConfig {
-            max_chart_stretch: 1.1,
+            max_chart_stretch: 1.02,
             angle_area_weight: 0.98,
             refine_iterations: 100,
         }
@@ -140,20 +141,60 @@ struct Attempt {
     stretch: f64,
 }
 
-fn attempt(surface: &Surface, chart: &ChartMesh, method: Method) -> Option<Attempt> {
+/// Maps a chart with `method`; a valid LSCM map is also finished (scaled and refined), so its
+/// stretch is that of the map the chart would keep.
+fn attempt(
+    surface: &Surface,
+    chart: &ChartMesh,
+    method: Method,
+    cfg: &ParamConfig,
+) -> Option<Attempt> {
     let pos = chart_positions(surface, chart);
-    let uv = match method {
+    let mut uv = match method {
         Method::Lscm => lscm::lscm(&pos, &chart.faces, &chart.boundary),
         Method::MeanValue => convex::mean_value(&pos, &chart.faces, &chart.boundary),
     }
     .ok()?;
     let check = validate::check_chart(&chart.faces, &uv, &chart.boundary);
     let stretch = if check.is_valid() {
+        if method == Method::Lscm {
+            uv = finish(surface, chart, uv, cfg);
+        }
         chart_stretch(surface, chart, &uv)
     } else {
         f64::INFINITY
     };
     Some(Attempt { uv, check, stretch })
+}
+
+/// Scales a valid map to the 3D area, then (when enabled) minimises the distortion energy from
+/// there; a refined map that is not valid is dropped in favour of the one it started from.
+fn finish(
+    surface: &Surface,
+    ch: &ChartMesh,
+    mut start: Vec<[f64; 2]>,
+    cfg: &ParamConfig,
+) -> Vec<[f64; 2]> {
+    normalise(surface, ch, &mut start);
+    if cfg.refine_iterations == 0 || ch.faces.len() < 2 {
+        return start;
+    }
+    let pos = chart_positions(surface, ch);
+    let Some(mut r) = refine::refine(
+        &pos,
+        &ch.faces,
+        &start,
+        cfg.angle_area_weight,
+        cfg.refine_iterations,
+    ) else {
+        return start;
+    };
+    if validate::check_chart(&ch.faces, &r, &ch.boundary).is_valid() {
+        normalise(surface, ch, &mut r);
+        r
+    } else {
+        start
+    }
 }
 
 /// Flattens every chart (see the module docs).
@@ -189,7 +230,7 @@ pub fn flatten(
             .par_iter()
             .map(|ch| match cache.get(&ch.face_surface) {
                 Some(a) => a.clone(),
-                None => attempt(surface, ch, Method::Lscm).filter(|a| a.check.is_valid()),
+                None => attempt(surface, ch, Method::Lscm, cfg).filter(|a| a.check.is_valid()),
             })
             .collect();
         for (ch, r) in c.charts.iter().zip(&results) {
@@ -239,7 +280,7 @@ pub fn flatten(
             .zip(&results)
             .map(|(ch, r)| {
                 if r.is_none() {
-                    attempt(surface, ch, Method::MeanValue)
+                    attempt(surface, ch, Method::MeanValue, cfg)
                 } else {
                     None
                 }
@@ -260,33 +301,15 @@ pub fn flatten(
             method.push(m);
             checks.push(a.check);
         }
-        // Scale to the 3D area, then (when enabled) minimise the distortion energy from there;
-        // a refined map that is not valid is dropped in favour of the one it started from.
+        // LSCM maps were finished when tried; the fallback's are finished now.
         let uv: Vec<Vec<[f64; 2]>> = c
             .charts
             .par_iter()
             .zip(uv)
-            .map(|(ch, mut start)| {
-                normalise(surface, ch, &mut start);
-                if cfg.refine_iterations == 0 || ch.faces.len() < 2 {
-                    return start;
-                }
-                let pos = chart_positions(surface, ch);
-                let Some(mut r) = refine::refine(
-                    &pos,
-                    &ch.faces,
-                    &start,
-                    cfg.angle_area_weight,
-                    cfg.refine_iterations,
-                ) else {
-                    return start;
-                };
-                if validate::check_chart(&ch.faces, &r, &ch.boundary).is_valid() {
-                    normalise(surface, ch, &mut r);
-                    r
-                } else {
-                    start
-                }
+            .zip(&method)
+            .map(|((ch, uv), m)| match m {
+                Method::Lscm => uv,
+                Method::MeanValue => finish(surface, ch, uv, cfg),
             })
             .collect();
         let added = c.charts.len().saturating_sub(initial_count);
