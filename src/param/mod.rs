@@ -1,8 +1,10 @@
 //! Flattening: every chart of the cut surface gets UVs, guaranteed flip-free and with a simple
 //! boundary, or the chart is reported by id.
 //!
-//! Each chart is flattened with [`lscm`]; [`crate::validate`] checks the result. A chart that
-//! flips or whose boundary crosses itself is split in two along a short cut
+//! Each chart is flattened with [`lscm`]; [`crate::validate`] checks the result, and a valid map
+//! is refined by the distortion energy ([`refine`]). A chart that flips, whose boundary crosses
+//! itself, or whose refined map is stretched beyond `max_chart_stretch` is split in two along a
+//! short cut
 //! ([`crate::segment::split_chart`]) and its halves are flattened again, up to
 //! [`MAX_SPLIT_DEPTH`] times; a piece still invalid then gets the [`convex`] mean-value map,
 //! which is bijective by construction. Repair therefore adds at most a few charts per bad
