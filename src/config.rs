@@ -104,6 +104,13 @@ impl Config {
                 "must be 0 (off) or at least 1 (Sander stretch is never below 1)",
             ));
         }
+        let c = self.param.max_chart_conformal;
+        if !c.is_finite() || (c != 0.0 && c < 1.0) {
+            return Err(invalid(
+                "param.max_chart_conformal",
+                "must be 0 (off) or at least 1 (σ1/σ2 is never below 1)",
+            ));
+        }
         let e = self.param.angle_area_weight;
         if !(0.0..=1.0).contains(&e) {
             return Err(invalid(

@@ -39,6 +39,9 @@ pub struct ParamConfig {
     /// normalised to its own area) above this is split and flattened again, within the
     /// split-depth limit; 0 turns it off.
     pub max_chart_stretch: f64,
+    /// Likewise for the finished map's area-weighted mean σ1/σ2 (1 is conformal): charts
+    /// whose angles the map bends more than this are split; 0 turns it off.
+    pub max_chart_conformal: f64,
     /// ε of the distortion energy (eq. 9 of the seed paper): 1 weighs only angle
     /// preservation, 0 only area preservation.
     pub angle_area_weight: f64,
@@ -50,14 +53,26 @@ impl Default for ParamConfig {
     fn default() -> Self {
         ParamConfig {
             max_chart_stretch: 1.02,
+            max_chart_conformal: 0.0,
             angle_area_weight: 0.98,
-            refine_iterations: 100,
+            refine_iterations: 50,
         }
     }
 }
 
 /// Sander L2 stretch of one chart's map, the chart normalised to its own area.
 pub fn chart_stretch(surface: &Surface, chart: &ChartMesh, uv: &[[f64; 2]]) -> f64 {
+    chart_distortion(surface, chart, uv)
+        .stretch_l2
+        .unwrap_or(f64::INFINITY)
+}
+
+/// Every distortion measure of one chart's map on its own.
+pub fn chart_distortion(
+    surface: &Surface,
+    chart: &ChartMesh,
+    uv: &[[f64; 2]],
+) -> crate::metrics::Distortion {
     let pos = chart_positions(surface, chart);
     let xyz: Vec<[[f64; 3]; 3]> = chart
         .faces
@@ -70,8 +85,6 @@ pub fn chart_stretch(surface: &Surface, chart: &ChartMesh, uv: &[[f64; 2]]) -> f
         .map(|f| f.map(|v| uv[v as usize]))
         .collect();
     crate::metrics::distortion(&xyz, &t, &vec![0; chart.faces.len()])
-        .stretch_l2
-        .unwrap_or(f64::INFINITY)
 }
 
 /// Why a chart could not be flattened.
@@ -141,6 +154,8 @@ struct Attempt {
     uv: Vec<[f64; 2]>,
     check: ChartCheck,
     stretch: f64,
+    /// Area-weighted mean σ1/σ2 of the finished map.
+    conformal: f64,
 }
 
 /// Maps a chart with `method`; a valid LSCM map is also finished (scaled and refined), so its
@@ -158,15 +173,24 @@ fn attempt(
     }
     .ok()?;
     let check = validate::check_chart(&chart.faces, &uv, &chart.boundary);
-    let stretch = if check.is_valid() {
+    let (stretch, conformal) = if check.is_valid() {
         if method == Method::Lscm {
             uv = finish(surface, chart, uv, cfg);
         }
-        chart_stretch(surface, chart, &uv)
+        let d = chart_distortion(surface, chart, &uv);
+        (
+            d.stretch_l2.unwrap_or(f64::INFINITY),
+            d.conformal_mean.unwrap_or(f64::INFINITY),
+        )
     } else {
-        f64::INFINITY
+        (f64::INFINITY, f64::INFINITY)
     };
-    Some(Attempt { uv, check, stretch })
+    Some(Attempt {
+        uv,
+        check,
+        stretch,
+        conformal,
+    })
 }
 
 /// Scales a valid map to the 3D area, then (when enabled) minimises the distortion energy from
@@ -208,11 +232,11 @@ pub fn flatten(
     seg_cfg: &SegmentConfig,
     cfg: &ParamConfig,
 ) -> Result<Flattened, ParamError> {
-    let limit = if cfg.max_chart_stretch > 0.0 {
-        cfg.max_chart_stretch
-    } else {
-        f64::INFINITY
-    };
+    let off_at_zero = |x: f64| if x > 0.0 { x } else { f64::INFINITY };
+    let (limit, conformal_limit) = (
+        off_at_zero(cfg.max_chart_stretch),
+        off_at_zero(cfg.max_chart_conformal),
+    );
     let geom = segment::FaceGeom::new(mesh, surface, topo, seg_cfg);
     let initial = cut::connected_charts(&topo.twin, charts);
     let initial_count = initial.count as usize;
@@ -242,9 +266,11 @@ pub fn flatten(
         }
         let mut split_any = false;
         for (ci, r) in results.iter().enumerate() {
-            // Valid and within the stretch limit: done. Valid but stretched: split while the
-            // depth allows, else keep it (LSCM beats the fallback on distortion).
-            let stretched = r.as_ref().is_some_and(|a| a.stretch > limit);
+            // Valid and within the distortion limits: done. Valid but distorted: split while
+            // the depth allows, else keep it (LSCM beats the fallback on distortion).
+            let stretched = r
+                .as_ref()
+                .is_some_and(|a| a.stretch > limit || a.conformal > conformal_limit);
             if r.is_some() && !stretched {
                 continue;
             }

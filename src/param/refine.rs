@@ -10,11 +10,94 @@
 //! by its 3D area; ε trades angle against area preservation. Both terms grow without bound as
 //! D → 0, and the line search never lets any D reach 0: every step is capped at 90% of the
 //! first step at which some triangle would flip (a quadratic in the step length per
-//! triangle), so the map stays flip-free throughout. L-BFGS gives the directions.
+//! triangle), so the map stays flip-free throughout. L-BFGS gives the directions, with the
+//! chart's Dirichlet Laplacian as its initial inverse Hessian: near a good map the energy
+//! curves like a Laplacian, so the preconditioned iteration moves the whole chart at once
+//! instead of diffusing a correction a ring of triangles per step, and converges in a fraction
+//! of the iterations plain L-BFGS needs.
 
+use faer::Side;
+use faer::prelude::*;
+use faer::sparse::linalg::solvers::Llt;
+use faer::sparse::{SparseColMat, Triplet};
 use rayon::prelude::*;
 
 use crate::geom::{cross, dot, norm, normalize, sub};
+
+/// The factorised Dirichlet Laplacian K = Σ_T A_T G_Tᵀ G_T (G_T the gradient of a linear
+/// function on T), plus a tiny multiple of the identity for its constant null space (the
+/// energy's gradient has no constant part, as the energy ignores translation).
+struct Precond {
+    llt: Llt<usize, f64>,
+    /// K's lower triangle, for products K·s.
+    lower: Vec<(u32, u32, f64)>,
+}
+
+impl Precond {
+    fn new(tris: &[Tri], n: usize) -> Option<Precond> {
+        let mut trip: Vec<Triplet<usize, usize, f64>> = Vec::with_capacity(tris.len() * 6 + n);
+        let mut diag = vec![0.0; n];
+        for t in tris {
+            let m = &t.pinv;
+            // Gradient coefficients (x and y components) of corners a, b, c.
+            let g = [
+                [-(m[0][0] + m[1][0]), -(m[0][1] + m[1][1])],
+                [m[0][0], m[0][1]],
+                [m[1][0], m[1][1]],
+            ];
+            for i in 0..3 {
+                for j in 0..3 {
+                    let (vi, vj) = (t.v[i], t.v[j]);
+                    if vi < vj {
+                        continue;
+                    }
+                    let k = t.area * (g[i][0] * g[j][0] + g[i][1] * g[j][1]);
+                    if vi == vj {
+                        diag[vi] += k;
+                    } else {
+                        trip.push(Triplet::new(vi, vj, k));
+                    }
+                }
+            }
+        }
+        let mean = diag.iter().sum::<f64>() / n.max(1) as f64;
+        if !(mean.is_finite() && mean > 0.0) {
+            return None;
+        }
+        for (v, d) in diag.iter().enumerate() {
+            trip.push(Triplet::new(v, v, d + 1e-8 * mean));
+        }
+        let k = SparseColMat::<usize, f64>::try_new_from_triplets(n, n, &trip).ok()?;
+        let llt = k.sp_cholesky(Side::Lower).ok()?;
+        let lower = trip
+            .iter()
+            .map(|t| (t.row as u32, t.col as u32, t.val))
+            .collect();
+        Some(Precond { llt, lower })
+    }
+
+    /// sᵀ K s.
+    fn quadratic(&self, s: &[[f64; 2]]) -> f64 {
+        self.lower
+            .iter()
+            .map(|&(i, j, k)| {
+                let (a, b) = (s[i as usize], s[j as usize]);
+                let d = a[0] * b[0] + a[1] * b[1];
+                if i == j { k * d } else { 2.0 * k * d }
+            })
+            .sum()
+    }
+
+    /// K⁻¹ applied to u and v separately.
+    fn apply(&self, q: &mut [[f64; 2]]) {
+        let n = q.len();
+        let mut b = Mat::<f64>::from_fn(n, 2, |i, c| q[i][c]);
+        self.llt.solve_in_place(b.as_mut());
+        for (i, v) in q.iter_mut().enumerate() {
+            *v = [b[(i, 0)], b[(i, 1)]];
+        }
+    }
+}
 
 /// Per-triangle constants: the inverse of the triangle's local-frame edge matrix, its area.
 struct Tri {
@@ -209,6 +292,7 @@ pub fn refine(
 ) -> Option<Vec<[f64; 2]>> {
     let tris = setup(positions, faces)?;
     let n = uv.len();
+    let precond = Precond::new(&tris, n);
     let mut x: Vec<[f64; 2]> = uv.to_vec();
     let mut g = vec![[0.0; 2]; n];
     let mut fx = gradient(&tris, &x, eps, &mut g);
@@ -238,12 +322,28 @@ pub fn refine(
                 qj[1] -= alpha[i] * yj[1];
             }
         }
-        if k > 0 {
-            let gamma = dotv(&s_hist[k - 1], &y_hist[k - 1]) / dotv(&y_hist[k - 1], &y_hist[k - 1]);
-            q.iter_mut().for_each(|v| *v = [v[0] * gamma, v[1] * gamma]);
-        } else {
-            let gn = dotv(&g, &g).sqrt().max(1e-300);
-            q.iter_mut().for_each(|v| *v = [v[0] / gn, v[1] / gn]);
+        // Initial inverse Hessian: γ K⁻¹ (or γ I without the Laplacian), γ from the newest
+        // curvature pair (the secant condition sᵀ(K/γ)s = sᵀy); the first step is scaled to
+        // unit length.
+        let newest = k.checked_sub(1);
+        match &precond {
+            Some(p) => {
+                p.apply(&mut q);
+                if let Some(j) = newest {
+                    let gamma = p.quadratic(&s_hist[j]) / dotv(&s_hist[j], &y_hist[j]);
+                    q.iter_mut().for_each(|v| *v = [v[0] * gamma, v[1] * gamma]);
+                }
+            }
+            None => {
+                if let Some(j) = newest {
+                    let gamma = dotv(&s_hist[j], &y_hist[j]) / dotv(&y_hist[j], &y_hist[j]);
+                    q.iter_mut().for_each(|v| *v = [v[0] * gamma, v[1] * gamma]);
+                }
+            }
+        }
+        if newest.is_none() {
+            let qn = dotv(&q, &q).sqrt().max(1e-300);
+            q.iter_mut().for_each(|v| *v = [v[0] / qn, v[1] / qn]);
         }
         for i in 0..k {
             let rho = 1.0 / dotv(&y_hist[i], &s_hist[i]);
@@ -357,5 +457,48 @@ mod tests {
         for (a, b) in r.iter().zip(&uv) {
             assert!((a[0] - b[0]).abs() < 1e-12 && (a[1] - b[1]).abs() < 1e-12);
         }
+    }
+
+    /// On a curved chart the preconditioned iteration gets most of the way in a few steps:
+    /// 20 iterations remove at least 95% of the energy above what 400 reach. (Plain L-BFGS
+    /// leaves about a sixth: its corrections spread a ring of triangles per step.)
+    #[test]
+    fn refinement_converges_in_few_iterations() {
+        let n = 40u32;
+        let mut pos = Vec::new();
+        for j in 0..=n {
+            for i in 0..=n {
+                let (u, v) = (i as f64 / n as f64, j as f64 / n as f64);
+                let (x, y) = (((u - 0.5) * 2.4).tan(), ((v - 0.5) * 2.4).tan());
+                let l = (1.0 + x * x + y * y).sqrt();
+                pos.push([x / l, y / l, 1.0 / l]);
+            }
+        }
+        let id = |i: u32, j: u32| j * (n + 1) + i;
+        let mut faces = Vec::new();
+        for j in 0..n {
+            for i in 0..n {
+                faces.push([id(i, j), id(i + 1, j), id(i + 1, j + 1)]);
+                faces.push([id(i, j), id(i + 1, j + 1), id(i, j + 1)]);
+            }
+        }
+        // Start: the planar grid, scaled to the cap's area (far from the optimum).
+        let tris = setup(&pos, &faces).unwrap();
+        let area: f64 = tris.iter().map(|t| t.area).sum();
+        let k = area.sqrt();
+        let start: Vec<[f64; 2]> = (0..=n)
+            .flat_map(|j| (0..=n).map(move |i| [i as f64 / n as f64 * k, j as f64 / n as f64 * k]))
+            .collect();
+        let eps = 0.98;
+        let e = |uv: &[[f64; 2]]| energy(&tris, uv, eps);
+        let e0 = e(&start);
+        let best = e(&refine(&pos, &faces, &start, eps, 400).unwrap());
+        let few = e(&refine(&pos, &faces, &start, eps, 20).unwrap());
+        assert!(best < e0, "{best} vs {e0}");
+        let left = (few - best) / (e0 - best);
+        assert!(
+            left < 0.05,
+            "20 iterations leave {left:.3} of the reducible energy"
+        );
     }
 }
