@@ -253,14 +253,18 @@ struct Spot {
 }
 
 /// The best place on `page` over a chart's orientations (searched in parallel): lowest top
-/// edge, then leftmost, then the first turn.
+/// edge, then leftmost, then the first turn. The searches share the best top found so far,
+/// so none scans the page above a place another has found (on a crowded page, most of it).
 fn best_spot(page: &Page, turns: &[Oriented], step: i32) -> Option<(i32, i32, usize)> {
+    let top = std::sync::atomic::AtomicI32::new(i32::MAX);
     turns
         .par_iter()
         .enumerate()
         .filter_map(|(k, o)| {
-            page.find(&o.test, step)
-                .map(|(x, y)| (y + o.test.max_y(), x, y, k))
+            let (x, y) = page.find_below(&o.test, step, &top)?;
+            let t = y + o.test.max_y();
+            top.fetch_min(t, std::sync::atomic::Ordering::Relaxed);
+            Some((t, x, y, k))
         })
         .min()
         .map(|(_, x, y, k)| (x, y, k))

@@ -6,6 +6,8 @@
 //! last taken texel under each run instead of stepping one texel at a time, so a crowded page
 //! costs a few word operations per candidate row.
 
+use std::sync::atomic::{AtomicI32, Ordering};
+
 use super::raster::Runs;
 
 /// Taken texels of one `n`×`n` page, one bit each.
@@ -160,7 +162,17 @@ impl Page {
 
     /// The lowest, then leftmost, origin (multiples of `step`) at which `runs` lies inside the
     /// page and misses every taken texel.
+    #[cfg(test)]
     pub fn find(&self, runs: &Runs, step: i32) -> Option<(i32, i32)> {
+        self.find_below(runs, step, &AtomicI32::new(i32::MAX))
+    }
+
+    /// [`Page::find`] among origins whose footprint top (`y + runs.max_y()`) is at most `top`,
+    /// read as the scan goes: searches of other orientations running alongside lower it when
+    /// they find a place, and a place above theirs can never win. Lowering `top` only cuts
+    /// scans that could not have won, so the best place found over all of them is the same
+    /// whatever the timing.
+    pub fn find_below(&self, runs: &Runs, step: i32, top: &AtomicI32) -> Option<(i32, i32)> {
         let (min_x, max_x) = (runs.min_x(), runs.max_x());
         if runs.rows.is_empty() || max_x - min_x > self.n || runs.rows.len() as i32 > self.n {
             return None;
@@ -171,6 +183,7 @@ impl Page {
         let (x_lo, x_hi) = (up(-min_x), self.n - max_x);
         let y_lo = up((self.floor - runs.y0).max(-runs.y0));
         let y_hi = self.n - runs.max_y();
+        let limit = || y_hi.min(top.load(Ordering::Relaxed).saturating_sub(runs.max_y()));
         // Chart rows by their longest run, longest first: the cheap gap test fails fastest there.
         let mut widest: Vec<(i32, i32)> = runs
             .rows
@@ -183,7 +196,7 @@ impl Page {
         // The row that conflicted last is tried first: neighbouring candidates usually fail on it.
         let mut hot = 0usize;
         let mut y = y_lo;
-        while y <= y_hi {
+        while y <= limit() {
             let base = y + runs.y0;
             if widest
                 .iter()
