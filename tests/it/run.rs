@@ -178,9 +178,18 @@ fn reruns_skip_unchanged_assets_and_redo_changed_ones() {
     let st = statuses(&report(&out, "report.json"));
     assert_eq!(st["torus"], "ok");
     assert_eq!(st["crate"], "up_to_date");
-    let text = std::fs::read_to_string(&cfg).unwrap().replace("256", "128");
+    // Only the resolution key: the paths hold the test's PID, which may contain "256".
+    let before = std::fs::read_to_string(&cfg).unwrap();
+    let text = before.replace("resolution = 256", "resolution = 128");
+    assert_ne!(text, before);
     std::fs::write(&cfg, text).unwrap();
-    unfold(&["run", cfg.to_str().unwrap()]);
+    let o = unfold(&["run", cfg.to_str().unwrap()]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     let st = statuses(&report(&out, "report.json"));
     assert!(st.values().all(|s| s == "ok"), "{st:?}");
 }
