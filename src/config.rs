@@ -366,6 +366,17 @@ mod tests {
     fn out_of_range_value_names_the_key() {
         let e = err("[cleanup]\nweld_tolerance = -1.0\n");
         assert!(e.contains("cleanup.weld_tolerance"), "{e}");
+        for (key, bad) in [
+            ("max_chart_stretch", "0.5"),
+            ("max_chart_conformal", "0.99"),
+            ("angle_area_weight", "1.5"),
+        ] {
+            let e = err(&format!("[param]\n{key} = {bad}\n"));
+            assert!(e.contains(&format!("param.{key}")), "{e}");
+        }
+        // 0 is "off" for both limits.
+        let ok = "[param]\nmax_chart_stretch = 0.0\nmax_chart_conformal = 0.0\n";
+        assert!(Config::parse(Path::new("c.toml"), ok).is_ok());
     }
 
     #[test]

@@ -28,6 +28,11 @@ use crate::mesh::topology::Topology;
 use crate::segment::{self, Charts, SegmentConfig};
 use crate::validate::{self, ChartCheck};
 
+/// Refinement iterations a chart's map gets before its stretch decides whether it is split:
+/// the preconditioned refinement does most of its work in these, and a chart that is split
+/// anyway does not pay for the rest.
+const DECIDE_ITERATIONS: u32 = 10;
+
 /// How many times a chart may be halved before the convex fallback takes over.
 pub const MAX_SPLIT_DEPTH: u32 = 6;
 
@@ -158,8 +163,8 @@ struct Attempt {
     conformal: f64,
 }
 
-/// Maps a chart with `method`; a valid LSCM map is also finished (scaled and refined), so its
-/// stretch is that of the map the chart would keep.
+/// Maps a chart with `method`; a valid LSCM map is also scaled and refined for
+/// [`DECIDE_ITERATIONS`], so its stretch is close to that of the map the chart would keep.
 fn attempt(
     surface: &Surface,
     chart: &ChartMesh,
@@ -175,7 +180,13 @@ fn attempt(
     let check = validate::check_chart(&chart.faces, &uv, &chart.boundary);
     let (stretch, conformal) = if check.is_valid() {
         if method == Method::Lscm {
-            uv = finish(surface, chart, uv, cfg);
+            uv = finish(
+                surface,
+                chart,
+                uv,
+                cfg,
+                cfg.refine_iterations.min(DECIDE_ITERATIONS),
+            );
         }
         let d = chart_distortion(surface, chart, &uv);
         (
@@ -200,19 +211,15 @@ fn finish(
     ch: &ChartMesh,
     mut start: Vec<[f64; 2]>,
     cfg: &ParamConfig,
+    iterations: u32,
 ) -> Vec<[f64; 2]> {
     normalise(surface, ch, &mut start);
-    if cfg.refine_iterations == 0 || ch.faces.len() < 2 {
+    if iterations == 0 || ch.faces.len() < 2 {
         return start;
     }
     let pos = chart_positions(surface, ch);
-    let Some(mut r) = refine::refine(
-        &pos,
-        &ch.faces,
-        &start,
-        cfg.angle_area_weight,
-        cfg.refine_iterations,
-    ) else {
+    let Some(mut r) = refine::refine(&pos, &ch.faces, &start, cfg.angle_area_weight, iterations)
+    else {
         return start;
     };
     if validate::check_chart(&ch.faces, &r, &ch.boundary).is_valid() {
@@ -329,15 +336,19 @@ pub fn flatten(
             method.push(m);
             checks.push(a.check);
         }
-        // LSCM maps were finished when tried; the fallback's are finished now.
+        // LSCM maps had their first refinement iterations when tried; they get the rest now,
+        // and the fallback's maps all of them.
         let uv: Vec<Vec<[f64; 2]>> = c
             .charts
             .par_iter()
             .zip(uv)
             .zip(&method)
             .map(|((ch, uv), m)| match m {
-                Method::Lscm => uv,
-                Method::MeanValue => finish(surface, ch, uv, cfg),
+                Method::Lscm => {
+                    let rest = cfg.refine_iterations.saturating_sub(DECIDE_ITERATIONS);
+                    finish(surface, ch, uv, cfg, rest)
+                }
+                Method::MeanValue => finish(surface, ch, uv, cfg, cfg.refine_iterations),
             })
             .collect();
         let added = c.charts.len().saturating_sub(initial_count);
