@@ -111,6 +111,14 @@ impl Config {
                 "must be 0 (off) or at least 1 (σ1/σ2 is never below 1)",
             ));
         }
+        for (key, v) in [
+            ("param.sprawl_fill", self.param.sprawl_fill),
+            ("param.sprawl_share", self.param.sprawl_share),
+        ] {
+            if !(0.0..=1.0).contains(&v) {
+                return Err(invalid(key, "must be between 0 and 1"));
+            }
+        }
         let e = self.param.angle_area_weight;
         if !(0.0..=1.0).contains(&e) {
             return Err(invalid(
@@ -370,6 +378,8 @@ mod tests {
             ("max_chart_stretch", "0.5"),
             ("max_chart_conformal", "0.99"),
             ("angle_area_weight", "1.5"),
+            ("sprawl_fill", "-0.1"),
+            ("sprawl_share", "2"),
         ] {
             let e = err(&format!("[param]\n{key} = {bad}\n"));
             assert!(e.contains(&format!("param.{key}")), "{e}");

@@ -463,6 +463,16 @@ fn hull(points: &[[f64; 2]]) -> Vec<[f64; 2]> {
     h
 }
 
+/// Area of the minimum-area bounding rectangle of `uv`.
+pub fn min_rect_area(uv: &[[f64; 2]]) -> f64 {
+    let h = hull(uv);
+    if h.len() < 3 {
+        return 0.0;
+    }
+    let (w, hh) = extent(&h, min_rect_angle(&h));
+    w * hh
+}
+
 /// The rotation angle giving the minimum-area bounding rectangle (an edge of the hull lies on
 /// the rectangle), normalised so the rectangle is at least as wide as tall.
 fn min_rect_angle(uv: &[[f64; 2]]) -> f64 {

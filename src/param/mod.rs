@@ -3,8 +3,8 @@
 //!
 //! Each chart is flattened with [`lscm`]; [`crate::validate`] checks the result, and a valid map
 //! is refined by the distortion energy ([`refine`]). A chart that flips, whose boundary crosses
-//! itself, or whose refined map is stretched beyond `max_chart_stretch` is split in two along a
-//! short cut
+//! itself, whose refined map is stretched beyond `max_chart_stretch`, or which sprawls over a
+//! large, mostly empty bounding rectangle (`sprawl_fill`) is split in two along a short cut
 //! ([`crate::segment::split_chart`]) and its halves are flattened again, up to
 //! [`MAX_SPLIT_DEPTH`] times; a piece still invalid then gets the [`convex`] mean-value map,
 //! which is bijective by construction. Repair therefore adds at most a few charts per bad
@@ -47,6 +47,13 @@ pub struct ParamConfig {
     /// Likewise for the finished map's area-weighted mean σ1/σ2 (1 is conformal): charts
     /// whose angles the map bends more than this are split; 0 turns it off.
     pub max_chart_conformal: f64,
+    /// A chart that fills less than this fraction of its minimum bounding rectangle (a long
+    /// curved band, a C-shaped ring) is split, when that rectangle is large
+    /// (`sprawl_share`): the packer must find room for the whole rectangle's extent, and the
+    /// space such a chart encloses mostly stays empty. 0 turns it off.
+    pub sprawl_fill: f64,
+    /// The rectangle's area, as a fraction of the surface's, above which `sprawl_fill` applies.
+    pub sprawl_share: f64,
     /// ε of the distortion energy (eq. 9 of the seed paper): 1 weighs only angle
     /// preservation, 0 only area preservation.
     pub angle_area_weight: f64,
@@ -59,6 +66,8 @@ impl Default for ParamConfig {
         ParamConfig {
             max_chart_stretch: 1.02,
             max_chart_conformal: 0.0,
+            sprawl_fill: 0.4,
+            sprawl_share: 0.02,
             angle_area_weight: 0.98,
             refine_iterations: 50,
         }
@@ -161,6 +170,9 @@ struct Attempt {
     stretch: f64,
     /// Area-weighted mean σ1/σ2 of the finished map.
     conformal: f64,
+    /// UV area (= 3D area once scaled) and the area of its minimum bounding rectangle.
+    area: f64,
+    rect_area: f64,
 }
 
 /// Maps a chart with `method`; a valid LSCM map is also scaled and refined for
@@ -178,6 +190,7 @@ fn attempt(
     }
     .ok()?;
     let check = validate::check_chart(&chart.faces, &uv, &chart.boundary);
+    let (mut area, mut rect_area) = (0.0, 0.0);
     let (stretch, conformal) = if check.is_valid() {
         if method == Method::Lscm {
             uv = finish(
@@ -189,6 +202,18 @@ fn attempt(
             );
         }
         let d = chart_distortion(surface, chart, &uv);
+        area = chart
+            .faces
+            .iter()
+            .map(|f| {
+                let t = f.map(|v| uv[v as usize]);
+                ((t[1][0] - t[0][0]) * (t[2][1] - t[0][1])
+                    - (t[1][1] - t[0][1]) * (t[2][0] - t[0][0]))
+                    .abs()
+                    / 2.0
+            })
+            .sum();
+        rect_area = crate::pack::min_rect_area(&uv);
         (
             d.stretch_l2.unwrap_or(f64::INFINITY),
             d.conformal_mean.unwrap_or(f64::INFINITY),
@@ -201,6 +226,8 @@ fn attempt(
         check,
         stretch,
         conformal,
+        area,
+        rect_area,
     })
 }
 
@@ -253,6 +280,14 @@ pub fn flatten(
     let mut cache: crate::hash::FastMap<Vec<u32>, Option<Attempt>> =
         crate::hash::FastMap::default();
     let mut cut_cache = cut::CutCache::default();
+    let total_area: f64 = surface
+        .faces
+        .iter()
+        .map(|f| {
+            let p = f.map(|v| surface.positions[v as usize]);
+            norm(cross(sub(p[1], p[0]), sub(p[2], p[0]))) / 2.0
+        })
+        .sum();
     loop {
         let c = cut::cut_cached(surface, topo, &labels, &mut cut_cache)?;
         labels = cut::connected_charts(&topo.twin, &labels);
@@ -275,9 +310,12 @@ pub fn flatten(
         for (ci, r) in results.iter().enumerate() {
             // Valid and within the distortion limits: done. Valid but distorted: split while
             // the depth allows, else keep it (LSCM beats the fallback on distortion).
-            let stretched = r
-                .as_ref()
-                .is_some_and(|a| a.stretch > limit || a.conformal > conformal_limit);
+            let stretched = r.as_ref().is_some_and(|a| {
+                a.stretch > limit
+                    || a.conformal > conformal_limit
+                    || (a.rect_area > cfg.sprawl_share * total_area
+                        && a.area < cfg.sprawl_fill * a.rect_area)
+            });
             if r.is_some() && !stretched {
                 continue;
             }

@@ -496,3 +496,53 @@ fn duplicate_faces_set_aside_on_other_charts_keep_the_atlas_valid() {
         String::from_utf8_lossy(&o.stderr)
     );
 }
+
+#[test]
+fn a_sprawling_ring_is_split_so_the_atlas_fills_better() {
+    // A flat washer: one chart, opened by a cut into a C whose bounding square it fills a
+    // seventh of. Split, its pieces pack far more densely; without the rule it stays whole.
+    let (n, r0, r1) = (96u32, 1.0, 1.12);
+    let mut text = String::new();
+    for i in 0..n {
+        let a = i as f64 / n as f64 * std::f64::consts::TAU;
+        for r in [r0, r1] {
+            text.push_str(&format!("v {} {} 0\n", r * a.cos(), r * a.sin()));
+        }
+    }
+    for i in 0..n {
+        let (a, b) = (2 * i + 1, 2 * ((i + 1) % n) + 1);
+        text.push_str(&format!(
+            "f {} {} {}\nf {} {} {}\n",
+            a,
+            b,
+            b + 1,
+            a,
+            b + 1,
+            a + 1
+        ));
+    }
+    let dir = temp_dir("sprawl");
+    let path = dir.join("washer.obj");
+    std::fs::write(&path, text).unwrap();
+    let asset = load(&path);
+    let run = |fill: f64| {
+        let mut cfg = unfold::config::Config::default();
+        cfg.param.sprawl_fill = fill;
+        unfold::pipeline::unwrap(&asset, &cfg)
+            .expect("unwraps")
+            .summary
+    };
+    let (whole, split) = (run(0.0), run(0.4));
+    assert_eq!(whole.charts.charts, 1);
+    assert!(
+        (2..=16).contains(&split.charts.charts),
+        "{} charts",
+        split.charts.charts
+    );
+    assert!(
+        split.utilization > whole.utilization + 0.15,
+        "utilization {} split vs {} whole",
+        split.utilization,
+        whole.utilization
+    );
+}
