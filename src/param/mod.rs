@@ -570,7 +570,7 @@ mod tests {
     }
 
     /// A (u, v)-grid surface with its boundary loop, counter-clockwise in (u, v).
-    fn grid_surface(
+    pub(super) fn grid_surface(
         n: u32,
         f: impl Fn(f64, f64) -> [f64; 3],
     ) -> (Vec<[f64; 3]>, Vec<[u32; 3]>, Vec<u32>) {

@@ -465,23 +465,11 @@ mod tests {
     #[test]
     fn refinement_converges_in_few_iterations() {
         let n = 40u32;
-        let mut pos = Vec::new();
-        for j in 0..=n {
-            for i in 0..=n {
-                let (u, v) = (i as f64 / n as f64, j as f64 / n as f64);
-                let (x, y) = (((u - 0.5) * 2.4).tan(), ((v - 0.5) * 2.4).tan());
-                let l = (1.0 + x * x + y * y).sqrt();
-                pos.push([x / l, y / l, 1.0 / l]);
-            }
-        }
-        let id = |i: u32, j: u32| j * (n + 1) + i;
-        let mut faces = Vec::new();
-        for j in 0..n {
-            for i in 0..n {
-                faces.push([id(i, j), id(i + 1, j), id(i + 1, j + 1)]);
-                faces.push([id(i, j), id(i + 1, j + 1), id(i, j + 1)]);
-            }
-        }
+        let (pos, faces, _) = crate::param::tests::grid_surface(n, |u, v| {
+            let (x, y) = (((u - 0.5) * 2.4).tan(), ((v - 0.5) * 2.4).tan());
+            let l = (1.0 + x * x + y * y).sqrt();
+            [x / l, y / l, 1.0 / l]
+        });
         // Start: the planar grid, scaled to the cap's area (far from the optimum).
         let tris = setup(&pos, &faces).unwrap();
         let area: f64 = tris.iter().map(|t| t.area).sum();
