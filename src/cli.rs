@@ -243,6 +243,9 @@ fn run(cli: Cli) -> Result<()> {
                 s.distortion.flipped_faces,
                 s.utilization
             );
+            for w in &s.warnings {
+                eprintln!("warning: {}: {w}", mesh.display());
+            }
             if let Some(rp) = report {
                 let rep = report::UnwrapReport {
                     schema_version: report::SCHEMA_VERSION,

@@ -371,11 +371,16 @@ pub fn batch_html(r: &crate::pipeline::batch::BatchReport) -> String {
                 esc(&shown)
             ));
         }
+        let warnings: Vec<String> = get(&["warnings"])
+            .and_then(|v| v.as_array())
+            .map(|ws| ws.iter().filter_map(|w| w.as_str()).map(esc).collect())
+            .unwrap_or_default();
         rows.push_str(&format!(
-            "<td>{}</td><td>{}</td><td class=\"err\">{}</td></tr>\n",
+            "<td>{}</td><td>{}</td><td class=\"err\">{}</td><td class=\"warn\">{}</td></tr>\n",
             picture("_atlas.png", "atlas"),
             picture("_checker.png", "checkerboard render"),
-            esc(a.error.as_deref().unwrap_or(""))
+            esc(a.error.as_deref().unwrap_or("")),
+            warnings.join("<br>")
         ));
     }
     let failed = r.failed().count();
@@ -386,17 +391,18 @@ pub fn batch_html(r: &crate::pipeline::batch::BatchReport) -> String {
 body {{ font: 14px system-ui, sans-serif; margin: 1.5em; color: #222; }}
 table {{ border-collapse: collapse; }}
 th, td {{ border: 1px solid #ccc; padding: 4px 8px; text-align: right; vertical-align: middle; }}
-td:first-child, td:nth-child(2), td.err {{ text-align: left; }}
+td:first-child, td:nth-child(2), td.err, td.warn {{ text-align: left; }}
 th {{ background: #eee; cursor: pointer; user-select: none; }}
 tr.bad td {{ background: #fde4e4; }}
 td.err {{ color: #a00; max-width: 40em; }}
+td.warn {{ color: #850; max-width: 30em; font-size: 90%; }}
 img {{ width: 128px; height: 128px; image-rendering: pixelated; display: block; }}
 </style></head><body>
 <h1>unfold report</h1>
 <p>{config} — {n} assets, {failed} failed{shards}. unfold {version}. Click a column to sort.</p>
 <table id="assets"><thead><tr><th>asset</th><th>status</th><th>faces</th><th>genus</th>
 <th>charts</th><th>seam edges</th><th>stretch L2</th><th>L2 per chart</th><th>conformal</th>
-<th>flips</th><th>overlaps</th><th>utilization</th><th>ms</th><th>atlas</th><th>checker</th><th>error</th></tr></thead>
+<th>flips</th><th>overlaps</th><th>utilization</th><th>ms</th><th>atlas</th><th>checker</th><th>error</th><th>warnings</th></tr></thead>
 <tbody>
 {rows}</tbody></table>
 <script>

@@ -104,7 +104,20 @@ impl BatchProgress {
 
 fn outcome(e: &AssetEntry) -> String {
     match e.status {
-        Status::Ok => format!("ok ({:.0} ms)", e.milliseconds),
+        Status::Ok => {
+            let warnings = e
+                .summary
+                .as_ref()
+                .and_then(|s| s["warnings"].as_array())
+                .map_or(0, |w| w.len());
+            match warnings {
+                0 => format!("ok ({:.0} ms)", e.milliseconds),
+                n => format!(
+                    "ok ({:.0} ms, {n} warning(s) in the report)",
+                    e.milliseconds
+                ),
+            }
+        }
         Status::UpToDate => "up to date".into(),
         Status::Failed => format!("FAILED: {}", e.error.as_deref().unwrap_or("")),
     }

@@ -173,13 +173,14 @@ pub fn in_shard(name: &str, k: u32, n: u32) -> bool {
     n <= 1 || (1..=n).contains(&k) && fnv(name.as_bytes(), FNV_SEED) % n as u64 == (k - 1) as u64
 }
 
+/// Raised whenever what an asset writes or reports changes within one crate version (a new
+/// output file, a different encoding, a new report field), so outputs recorded by an older
+/// build are not taken as up to date.
+const OUTPUT_REVISION: u32 = 3;
+
 /// The asset's content key: unfold's version, the run settings, the effective config, the
 /// input's bytes and those of the files a `.gltf` references. `None` if the input cannot be
 /// read (the asset will fail and report why).
-/// Raised whenever what an asset writes changes within one crate version (a new output file,
-/// a different encoding), so outputs recorded by an older build are not taken as up to date.
-const OUTPUT_REVISION: u32 = 2;
-
 fn content_key(asset: &PlannedAsset, run: &crate::config::RunConfig) -> Option<String> {
     let bytes = std::fs::read(&asset.input).ok()?;
     let mut h = fnv(env!("CARGO_PKG_VERSION").as_bytes(), FNV_SEED);

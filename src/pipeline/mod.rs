@@ -83,6 +83,40 @@ pub struct UnwrapSummary {
     pub texels_per_unit: f64,
     /// Milliseconds per stage: clean, segment, flatten (incl. cut and repair), pack.
     pub milliseconds: [f64; 4],
+    /// What a person should look at although the asset succeeded: input defects cleanup
+    /// worked around, charts that needed the fallback map.
+    pub warnings: Vec<String>,
+}
+
+/// The warnings of [`UnwrapSummary::warnings`], worded for an asset-build log.
+fn warnings(c: &crate::mesh::clean::CleanupReport, fallback_charts: usize) -> Vec<String> {
+    let mut w = Vec::new();
+    let mut say = |n: usize, what: &str| {
+        if n > 0 {
+            w.push(format!("{n} {what}"));
+        }
+    };
+    say(
+        c.non_finite_faces,
+        "face(s) with NaN or infinite coordinates dropped",
+    );
+    say(
+        c.collapsed_faces + c.zero_area_faces,
+        "degenerate face(s) set aside: no UV area, UVs on a point of a neighbour",
+    );
+    say(
+        c.duplicate_faces + c.double_sided_faces,
+        "duplicate or double-sided face(s) set aside: UVs on a point of the face they repeat",
+    );
+    say(
+        c.non_manifold_edges,
+        "non-manifold edge(s) split into separate sheets",
+    );
+    say(
+        fallback_charts,
+        "chart(s) flattened by the mean-value fallback (valid, but more distorted)",
+    );
+    w
 }
 
 /// The unwrapped asset: the mesh to write and what was measured.
@@ -244,6 +278,11 @@ pub fn unwrap_observed(
         [t2 - t1, t3 - t2],
     );
     let ms = |a: Instant, b: Instant| (b - a).as_secs_f64() * 1e3;
+    let fallback_charts = flat
+        .method
+        .iter()
+        .filter(|&&m| m == Method::MeanValue)
+        .count();
     Ok(Unwrapped {
         face_chart: fchart,
         mesh: out,
@@ -253,11 +292,7 @@ pub fn unwrap_observed(
             charts: chart_summary,
             repaired_charts: flat.repaired_charts,
             added_charts: flat.added_charts,
-            fallback_charts: flat
-                .method
-                .iter()
-                .filter(|&&m| m == Method::MeanValue)
-                .count(),
+            fallback_charts,
             distortion,
             overlapping_pairs: overlaps,
             utilization: raster.utilization,
@@ -266,6 +301,7 @@ pub fn unwrap_observed(
             padding: cfg.pack.padding,
             texels_per_unit: atlas.texels_per_unit,
             milliseconds: [ms(t0, t1), ms(t1, t2), ms(t2, t3), ms(t3, t4)],
+            warnings: warnings(&cleanup, fallback_charts),
         },
     })
 }

@@ -1,5 +1,7 @@
 //! Command-line behaviour that scripts depend on.
 
+use std::path::Path;
+
 use crate::common::*;
 
 #[test]
@@ -66,4 +68,38 @@ fn samples_command_writes_every_sample() {
         assert!(d.join(f).exists(), "{f}");
     }
     assert!(!d.join("bumpy_sphere_high.obj").exists());
+}
+
+#[test]
+fn unwrap_warns_about_what_cleanup_worked_around_and_reports_it() {
+    let dir = temp_dir("cli-warnings");
+    let run = |input: &Path| {
+        let out = dir.join("out.obj");
+        let rep = dir.join("rep.json");
+        let o = unfold(&[
+            "unwrap",
+            input.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--report",
+            rep.to_str().unwrap(),
+        ]);
+        let err = String::from_utf8_lossy(&o.stderr).into_owned();
+        assert_eq!(o.status.code(), Some(0), "{err}");
+        let json: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(&rep).unwrap()).unwrap();
+        (err, json["warnings"].as_array().expect("warnings").len())
+    };
+    let (err, n) = run(&corpus("xatlas-edge-cases/zero_area_face.obj"));
+    assert_eq!(n, 1, "{err}");
+    assert!(
+        err.contains("warning:")
+            && err.contains("zero_area_face.obj")
+            && err.contains("degenerate"),
+        "{err}"
+    );
+    let torus = Path::new(env!("CARGO_MANIFEST_DIR")).join("samples/torus.obj");
+    let (err, n) = run(&torus);
+    assert_eq!(n, 0, "{err}");
+    assert!(!err.contains("warning:"), "{err}");
 }
