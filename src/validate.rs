@@ -238,33 +238,52 @@ pub fn overlapping_pairs(tris: &[[[f64; 2]; 3]]) -> usize {
     let side = (n as f64).sqrt().ceil().clamp(1.0, 2048.0) as usize;
     let ext = [(hi[0] - lo[0]).max(1e-300), (hi[1] - lo[1]).max(1e-300)];
     let cell = |x: f64, k: usize| (((x - lo[k]) / ext[k] * side as f64) as usize).min(side - 1);
-    let mut grid: Vec<Vec<u32>> = vec![Vec::new(); side * side];
-    let mut stamp = vec![usize::MAX; n];
-    let mut count = 0;
-    for (i, t) in tris.iter().enumerate() {
-        let bx = [0, 1].map(|k| {
-            let (mn, mx) = t
-                .iter()
-                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
-                    (a.min(p[k]), b.max(p[k]))
-                });
-            (cell(mn, k), cell(mx, k))
-        });
-        for x in bx[0].0..=bx[0].1 {
-            for y in bx[1].0..=bx[1].1 {
-                let bucket = &mut grid[y * side + x];
-                for &j in bucket.iter() {
-                    let j = j as usize;
-                    if stamp[j] != i {
-                        stamp[j] = i;
-                        count += usize::from(triangles_overlap(t, &tris[j]));
-                    }
+    let boxes: Vec<[[f64; 2]; 2]> = tris
+        .iter()
+        .map(|t| {
+            let mut b = [[f64::INFINITY; 2], [f64::NEG_INFINITY; 2]];
+            for p in t {
+                for k in 0..2 {
+                    b[0][k] = b[0][k].min(p[k]);
+                    b[1][k] = b[1][k].max(p[k]);
                 }
-                bucket.push(i as u32);
             }
+            b
+        })
+        .collect();
+    let cells = |b: &[[f64; 2]; 2]| {
+        let (x0, x1) = (cell(b[0][0], 0), cell(b[1][0], 0));
+        let (y0, y1) = (cell(b[0][1], 1), cell(b[1][1], 1));
+        (y0..=y1).flat_map(move |y| (x0..=x1).map(move |x| y * side + x))
+    };
+    let mut grid: Vec<Vec<u32>> = vec![Vec::new(); side * side];
+    for (i, b) in boxes.iter().enumerate() {
+        for c in cells(b) {
+            grid[c].push(i as u32);
         }
     }
-    count
+    // Each triangle tests the earlier ones sharing a cell with it, in parallel; interiors can
+    // only meet where the boxes overlap with positive area. The count is an integer sum, the
+    // same for any thread count.
+    use rayon::prelude::*;
+    (0..n)
+        .into_par_iter()
+        .map(|i| {
+            let b = &boxes[i];
+            let mut seen: Vec<u32> = cells(b)
+                .flat_map(|c| grid[c].iter().copied().take_while(|&j| (j as usize) < i))
+                .collect();
+            seen.sort_unstable();
+            seen.dedup();
+            seen.iter()
+                .filter(|&&j| {
+                    let o = &boxes[j as usize];
+                    o[0][0] < b[1][0] && b[0][0] < o[1][0] && o[0][1] < b[1][1] && b[0][1] < o[1][1]
+                })
+                .filter(|&&j| triangles_overlap(&tris[i], &tris[j as usize]))
+                .count()
+        })
+        .sum()
 }
 
 #[cfg(test)]
