@@ -226,18 +226,6 @@ pub fn overlapping_pairs(tris: &[[[f64; 2]; 3]]) -> usize {
     if n < 2 {
         return 0;
     }
-    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-    for t in tris {
-        for p in t {
-            for k in 0..2 {
-                lo[k] = lo[k].min(p[k]);
-                hi[k] = hi[k].max(p[k]);
-            }
-        }
-    }
-    let side = (n as f64).sqrt().ceil().clamp(1.0, 2048.0) as usize;
-    let ext = [(hi[0] - lo[0]).max(1e-300), (hi[1] - lo[1]).max(1e-300)];
-    let cell = |x: f64, k: usize| (((x - lo[k]) / ext[k] * side as f64) as usize).min(side - 1);
     let boxes: Vec<[[f64; 2]; 2]> = tris
         .iter()
         .map(|t| {
@@ -251,6 +239,16 @@ pub fn overlapping_pairs(tris: &[[[f64; 2]; 3]]) -> usize {
             b
         })
         .collect();
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    for b in &boxes {
+        for k in 0..2 {
+            lo[k] = lo[k].min(b[0][k]);
+            hi[k] = hi[k].max(b[1][k]);
+        }
+    }
+    let side = (n as f64).sqrt().ceil().clamp(1.0, 2048.0) as usize;
+    let ext = [(hi[0] - lo[0]).max(1e-300), (hi[1] - lo[1]).max(1e-300)];
+    let cell = |x: f64, k: usize| (((x - lo[k]) / ext[k] * side as f64) as usize).min(side - 1);
     let cells = |b: &[[f64; 2]; 2]| {
         let (x0, x1) = (cell(b[0][0], 0), cell(b[1][0], 0));
         let (y0, y1) = (cell(b[0][1], 1), cell(b[1][1], 1));
