@@ -170,8 +170,8 @@ struct Attempt {
     stretch: f64,
     /// Area-weighted mean σ1/σ2 of the finished map.
     conformal: f64,
-    /// UV area (= 3D area once scaled) and the area of its minimum bounding rectangle.
-    area: f64,
+    /// Area of the finished map's minimum bounding rectangle (the map is scaled to the
+    /// chart's 3D area, so it compares with surface areas).
     rect_area: f64,
 }
 
@@ -190,7 +190,7 @@ fn attempt(
     }
     .ok()?;
     let check = validate::check_chart(&chart.faces, &uv, &chart.boundary);
-    let (mut area, mut rect_area) = (0.0, 0.0);
+    let mut rect_area = 0.0;
     let (stretch, conformal) = if check.is_valid() {
         if method == Method::Lscm {
             uv = finish(
@@ -202,17 +202,6 @@ fn attempt(
             );
         }
         let d = chart_distortion(surface, chart, &uv);
-        area = chart
-            .faces
-            .iter()
-            .map(|f| {
-                let t = f.map(|v| uv[v as usize]);
-                ((t[1][0] - t[0][0]) * (t[2][1] - t[0][1])
-                    - (t[1][1] - t[0][1]) * (t[2][0] - t[0][0]))
-                    .abs()
-                    / 2.0
-            })
-            .sum();
         rect_area = crate::pack::min_rect_area(&uv);
         (
             d.stretch_l2.unwrap_or(f64::INFINITY),
@@ -226,7 +215,6 @@ fn attempt(
         check,
         stretch,
         conformal,
-        area,
         rect_area,
     })
 }
@@ -280,14 +268,7 @@ pub fn flatten(
     let mut cache: crate::hash::FastMap<Vec<u32>, Option<Attempt>> =
         crate::hash::FastMap::default();
     let mut cut_cache = cut::CutCache::default();
-    let total_area: f64 = surface
-        .faces
-        .iter()
-        .map(|f| {
-            let p = f.map(|v| surface.positions[v as usize]);
-            norm(cross(sub(p[1], p[0]), sub(p[2], p[0]))) / 2.0
-        })
-        .sum();
+    let total_area: f64 = geom.area.iter().sum();
     loop {
         let c = cut::cut_cached(surface, topo, &labels, &mut cut_cache)?;
         labels = cut::connected_charts(&topo.twin, &labels);
@@ -310,11 +291,18 @@ pub fn flatten(
         for (ci, r) in results.iter().enumerate() {
             // Valid and within the distortion limits: done. Valid but distorted: split while
             // the depth allows, else keep it (LSCM beats the fallback on distortion).
+            let area = || -> f64 {
+                c.charts[ci]
+                    .face_surface
+                    .iter()
+                    .map(|&f| geom.area[f as usize])
+                    .sum()
+            };
             let stretched = r.as_ref().is_some_and(|a| {
                 a.stretch > limit
                     || a.conformal > conformal_limit
                     || (a.rect_area > cfg.sprawl_share * total_area
-                        && a.area < cfg.sprawl_fill * a.rect_area)
+                        && area() < cfg.sprawl_fill * a.rect_area)
             });
             if r.is_some() && !stretched {
                 continue;
