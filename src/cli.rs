@@ -211,14 +211,7 @@ fn run(cli: Cli) -> Result<()> {
             };
             mesh::write(&output, &asset, &done.mesh, opts)?;
             if let Some(png) = &preview {
-                let img = unfold::preview::atlas_image(
-                    done.mesh.uv.as_deref().unwrap_or(&[]),
-                    &done.mesh.faces,
-                    &done.face_chart,
-                    cfg.pack.resolution,
-                    done.summary.pages,
-                );
-                unfold::preview::write_png(png, &img)?;
+                unfold::preview::write_png(png, &done.atlas_image())?;
             }
             if let Some(png) = &checker {
                 let img = unfold::preview::checker_render_output(

@@ -362,14 +362,7 @@ fn process(
     let mut outputs = vec![mesh_name];
     if batch.run.preview {
         let png = format!("{}_atlas.png", asset.name);
-        let img = crate::preview::atlas_image(
-            done.mesh.uv.as_deref().unwrap_or(&[]),
-            &done.mesh.faces,
-            &done.face_chart,
-            asset.config.pack.resolution,
-            done.summary.pages,
-        );
-        crate::preview::write_png(&out.join(&png), &img).map_err(|e| chain(&e))?;
+        crate::preview::write_png(&out.join(&png), &done.atlas_image()).map_err(|e| chain(&e))?;
         outputs.push(png);
         let checker = format!("{}_checker.png", asset.name);
         let img = crate::preview::checker_render_output(

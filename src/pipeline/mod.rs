@@ -172,6 +172,20 @@ impl Stage {
     }
 }
 
+impl Unwrapped {
+    /// The atlas layout as a picture, charts in colours ([`crate::preview::atlas_image`]), at
+    /// the atlas's own resolution and page count.
+    pub fn atlas_image(&self) -> image::RgbImage {
+        crate::preview::atlas_image(
+            self.mesh.uv.as_deref().unwrap_or(&[]),
+            &self.mesh.faces,
+            &self.face_chart,
+            self.summary.resolution,
+            self.summary.pages,
+        )
+    }
+}
+
 /// Unwraps one asset with `cfg`.
 pub fn unwrap(asset: &Asset, cfg: &Config) -> Result<Unwrapped, PipelineError> {
     unwrap_observed(asset, cfg, &|_| {})
