@@ -126,12 +126,7 @@ fn nan_coordinates_error_or_drop_faces_when_configured() {
         "--config",
         cfg.to_str().unwrap(),
     ]);
-    assert_eq!(
-        out.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_success(&out);
     let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(r["cleanup"]["non_finite_faces"], 1);
     assert_eq!(r["surface"]["faces"], 1);

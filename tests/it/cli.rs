@@ -52,12 +52,7 @@ fn usage_errors_exit_2() {
 fn samples_command_writes_every_sample() {
     let d = temp_dir("cli-samples");
     let out = unfold(&["samples", "--out", d.to_str().unwrap()]);
-    assert_eq!(
-        out.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_success(&out);
     for f in [
         "torus.obj",
         "genus2.obj",

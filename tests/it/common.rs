@@ -74,6 +74,16 @@ pub fn temp_dir(name: &str) -> PathBuf {
     d
 }
 
+/// Fails the test, showing the command's stderr, unless it exited with 0.
+pub fn assert_success(o: &Output) {
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
 pub fn unfold(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_unfold"))
         .args(args)

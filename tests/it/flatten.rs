@@ -290,12 +290,7 @@ fn unwrap_to_glb_keeps_every_face_and_puts_uvs_in_the_unit_square() {
         "--resolution",
         "2048",
     ]);
-    assert_eq!(
-        o.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    assert_success(&o);
     let a = load(&src);
     let b = load(&out);
     assert_eq!(b.mesh.faces.len(), a.mesh.faces.len());
@@ -387,12 +382,7 @@ fn unwrap_output_is_byte_identical_for_any_thread_count() {
             .args(["unwrap", src.to_str().unwrap(), "-o", out.to_str().unwrap()])
             .output()
             .unwrap();
-        assert_eq!(
-            o.status.code(),
-            Some(0),
-            "{}",
-            String::from_utf8_lossy(&o.stderr)
-        );
+        assert_success(&o);
         outputs.push(std::fs::read(&out).unwrap());
     }
     assert!(
@@ -489,12 +479,7 @@ fn duplicate_faces_set_aside_on_other_charts_keep_the_atlas_valid() {
     std::fs::write(&src, format!("{text}{}\n", extra.join("\n"))).unwrap();
     let out = dir.join("out.obj");
     let o = unfold(&["unwrap", src.to_str().unwrap(), "-o", out.to_str().unwrap()]);
-    assert_eq!(
-        o.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    assert_success(&o);
 }
 
 #[test]

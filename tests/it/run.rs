@@ -3,7 +3,7 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use crate::common::{corpus, temp_dir, unfold};
+use crate::common::{assert_success, corpus, temp_dir, unfold};
 
 fn report(dir: &Path, name: &str) -> serde_json::Value {
     let bytes = std::fs::read(dir.join(name)).unwrap_or_else(|e| panic!("{name}: {e}"));
@@ -75,12 +75,7 @@ fn the_samples_config_runs_end_to_end() {
         .args(["run", "configs/samples.toml"])
         .output()
         .expect("run unfold");
-    assert_eq!(
-        o.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    assert_success(&o);
     let out = root.join("out/samples");
     let rep = report(&out, "report.json");
     let st = statuses(&rep);
@@ -159,12 +154,7 @@ fn reruns_skip_unchanged_assets_and_redo_changed_ones() {
     let out = dir.join("out");
     let cfg = samples_batch(&dir, &out);
     let o = unfold(&["run", cfg.to_str().unwrap()]);
-    assert_eq!(
-        o.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    assert_success(&o);
     let first = outputs(&out);
     let o = unfold(&["run", cfg.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(0));
@@ -184,12 +174,7 @@ fn reruns_skip_unchanged_assets_and_redo_changed_ones() {
     assert_ne!(text, before);
     std::fs::write(&cfg, text).unwrap();
     let o = unfold(&["run", cfg.to_str().unwrap()]);
-    assert_eq!(
-        o.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    assert_success(&o);
     let st = statuses(&report(&out, "report.json"));
     assert!(st.values().all(|s| s == "ok"), "{st:?}");
 }
@@ -223,12 +208,7 @@ fn outputs_match_for_any_jobs_and_shards_cover_every_asset_once() {
     let cc = samples_batch(&dir, &c);
     for s in ["1/2", "2/2"] {
         let o = unfold(&["run", cc.to_str().unwrap(), "--shard", s]);
-        assert_eq!(
-            o.status.code(),
-            Some(0),
-            "{}",
-            String::from_utf8_lossy(&o.stderr)
-        );
+        assert_success(&o);
     }
     let s1 = statuses(&report(&c, "report-shard-1-of-2.json"));
     let s2 = statuses(&report(&c, "report-shard-2-of-2.json"));
@@ -243,12 +223,7 @@ fn outputs_match_for_any_jobs_and_shards_cover_every_asset_once() {
         "-o",
         merged.to_str().unwrap(),
     ]);
-    assert_eq!(
-        o.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    assert_success(&o);
     assert_eq!(statuses(&report(&c, "report.json")).len(), 5);
     assert!(c.join("report.html").is_file());
     // Sharded outputs are the same bytes as unsharded ones.
@@ -313,12 +288,7 @@ fn the_report_renders_in_headless_chromium() {
     let out = dir.join("out");
     let batch = samples_batch(&dir, &out);
     let o = unfold(&["run", batch.to_str().unwrap()]);
-    assert_eq!(
-        o.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    assert_success(&o);
     let page = format!("file://{}", out.join("report.html").display());
     let flags = [
         "--headless",
