@@ -14,12 +14,16 @@
 //!    regrow from scratch, so charts stop depending on where the first seeds fell.
 //! 4. **Merging** joins neighbours whose union still fits the normal cone, longest shared border
 //!    first: fewer charts and less seam.
-//! 5. **Limits**: charts whose stretch estimate exceeds `max_stretch` are split (see
+//! 5. **Straightening** ([`border`]) replaces every border by the shortest one a few face rings
+//!    around it, so flattened charts have smooth outlines that pack closely.
+//! 6. **Limits**: charts whose stretch estimate exceeds `max_stretch` are split (see
 //!    [`split_chart`]), then charts are merged down to `max_charts`.
 //!
 //! Constraint edges (split-normal "hard" edges, creases, material borders, existing UV seams,
 //! each when configured) are never crossed: a face cannot join a chart it touches across one,
 //! and two charts sharing one never merge.
+
+mod border;
 
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
@@ -552,6 +556,7 @@ pub(crate) fn segment_with(geom: &FaceGeom, twin: &[u32], cfg: &SegmentConfig) -
         );
         let all: Vec<u32> = (0..nf as u32).collect();
         smooth_borders(geom, twin, &mut face_chart, g.cos_max, &all);
+        border::straighten_borders(geom, twin, &mut face_chart, g.cos_max, &all, None);
     }
     let mut charts = renumber(face_chart);
     // Mean normals drift while charts grow and merge; a chart whose early faces ended up
@@ -1013,6 +1018,7 @@ pub fn split_faces(geom: &FaceGeom, twin: &[u32], charts: &mut Charts, faces: &[
     let (d1, _) = dijkstra(&[a]);
     let b = far(&d1);
     let (_, owner) = dijkstra(&[a, b]);
+    let own = charts.face_chart[faces[0] as usize];
     let new_id = charts.count;
     charts.count += 1;
     for (i, &f) in faces.iter().enumerate() {
@@ -1024,6 +1030,14 @@ pub fn split_faces(geom: &FaceGeom, twin: &[u32], charts: &mut Charts, faces: &[
     }
     // The Voronoi border zig-zags across triangle rows; straighten it.
     smooth_borders(geom, twin, &mut charts.face_chart, -1.0, faces);
+    border::straighten_borders(
+        geom,
+        twin,
+        &mut charts.face_chart,
+        -1.0,
+        faces,
+        Some((own.min(new_id), own.max(new_id))),
+    );
     new_id
 }
 
