@@ -69,7 +69,7 @@ impl Default for ParamConfig {
             sprawl_fill: 0.4,
             sprawl_share: 0.02,
             angle_area_weight: 0.98,
-            refine_iterations: 50,
+            refine_iterations: 20,
         }
     }
 }
