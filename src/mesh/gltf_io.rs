@@ -1019,11 +1019,71 @@ pub fn write(
             }
         }
     }
-    while !b.bin.len().is_multiple_of(4) {
-        b.bin.push(0);
-    }
+    let bin = drop_unreferenced_views(&mut root, &b.bin);
+    emit(path, format, root, bin)
+}
 
-    emit(path, format, root, b.bin)
+/// Every `"bufferView": index` anywhere in the document (accessors, sparse accessors, images,
+/// and extensions such as Draco that name views the same way).
+fn visit_view_refs(v: &mut Value, f: &mut impl FnMut(&mut Value)) {
+    match v {
+        Value::Object(o) => {
+            for (k, child) in o.iter_mut() {
+                if k == "bufferView" && child.is_u64() {
+                    f(child);
+                } else {
+                    visit_view_refs(child, f);
+                }
+            }
+        }
+        Value::Array(a) => a.iter_mut().for_each(|c| visit_view_refs(c, f)),
+        _ => {}
+    }
+}
+
+/// Rebuilds the single output buffer from the views something still refers to, renumbering
+/// the references. The vertex data of replaced accessors would otherwise ride along in every
+/// output, doubling a mesh's binary for nothing. Views keep 16-byte alignment.
+fn drop_unreferenced_views(root: &mut Value, bin: &[u8]) -> Vec<u8> {
+    let count = root["bufferViews"].as_array().map_or(0, Vec::len);
+    let mut used = vec![false; count];
+    visit_view_refs(root, &mut |r| {
+        if let Some(i) = r.as_u64().map(|i| i as usize).filter(|&i| i < count) {
+            used[i] = true;
+        }
+    });
+    let mut new_index = vec![usize::MAX; count];
+    let mut kept = Vec::new();
+    let mut out = Vec::new();
+    if let Some(views) = root["bufferViews"].as_array() {
+        for (i, v) in views.iter().enumerate() {
+            if !used[i] {
+                continue;
+            }
+            let off = v["byteOffset"].as_u64().unwrap_or(0) as usize;
+            let len = v["byteLength"].as_u64().unwrap_or(0) as usize;
+            while !out.len().is_multiple_of(16) {
+                out.push(0);
+            }
+            let mut v = v.clone();
+            v["byteOffset"] = json!(out.len());
+            out.extend_from_slice(bin.get(off..off + len).unwrap_or(&[]));
+            new_index[i] = kept.len();
+            kept.push(v);
+        }
+    }
+    while !out.len().is_multiple_of(4) {
+        out.push(0);
+    }
+    if count > 0 {
+        root["bufferViews"] = Value::Array(kept);
+    }
+    visit_view_refs(root, &mut |r| {
+        if let Some(&n) = r.as_u64().and_then(|i| new_index.get(i as usize)) {
+            *r = json!(n);
+        }
+    });
+    out
 }
 
 /// Writes the finished document and its single binary buffer as GLB or as `.gltf` + `.bin`.

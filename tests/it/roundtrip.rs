@@ -120,11 +120,50 @@ fn gltf_to_gltf_in_another_folder_keeps_texture_references_valid() {
     let mesh::Origin::Gltf(src) = &b.origin else {
         panic!()
     };
+    // The replaced vertex data is gone, not carried along: the binary stays the source's size
+    // (give or take alignment), and every view is still referenced.
+    let size = |p: std::path::PathBuf| std::fs::metadata(p).unwrap().len() as f64;
+    let (old, new) = (
+        size(corpus("damaged-helmet/DamagedHelmet.bin")),
+        size(dir.join("helmet.bin")),
+    );
+    assert!(
+        new <= old * 1.01,
+        "{new} bytes of binary for a source of {old}"
+    );
+    assert_views_referenced(&src.json);
     for img in src.json["images"].as_array().unwrap() {
         let uri = img["uri"].as_str().unwrap();
         assert!(
             dir.join(uri).exists(),
             "{uri} does not resolve from the output folder"
+        );
+    }
+}
+
+/// Every buffer view of a written document is referenced by something (accessor, image).
+fn assert_views_referenced(json: &serde_json::Value) {
+    fn refs(v: &serde_json::Value, out: &mut Vec<u64>) {
+        match v {
+            serde_json::Value::Object(o) => {
+                for (k, c) in o {
+                    match c.as_u64() {
+                        Some(i) if k == "bufferView" => out.push(i),
+                        _ => refs(c, out),
+                    }
+                }
+            }
+            serde_json::Value::Array(a) => a.iter().for_each(|c| refs(c, out)),
+            _ => {}
+        }
+    }
+    let mut r = Vec::new();
+    refs(json, &mut r);
+    let views = json["bufferViews"].as_array().map_or(0, Vec::len) as u64;
+    for i in 0..views {
+        assert!(
+            r.contains(&i),
+            "buffer view {i} of {views} is referenced by nothing"
         );
     }
 }
@@ -197,6 +236,7 @@ fn new_uvs_become_texcoord_0_and_originals_shift_with_their_materials() {
         let mesh::Origin::Gltf(src) = &b.origin else {
             panic!()
         };
+        assert_views_referenced(&src.json);
         let mat = &src.json["materials"][0];
         let tc = mat["pbrMetallicRoughness"]["baseColorTexture"]["texCoord"]
             .as_u64()
