@@ -71,7 +71,10 @@ pub(crate) fn straighten_borders(
     }
     let mut pairs: Vec<((u32, u32), Vec<u32>)> = borders.into_iter().collect();
     pairs.sort_unstable_by_key(|p| p.0);
-    let mut band = Band::default();
+    let mut band = Band {
+        local: Slots::new(face_chart.len()),
+        ..Band::default()
+    };
     let mut visits = Visits::new(face_chart.len());
     for ((a, b), mut seeds) in pairs {
         seeds.sort_unstable();
@@ -95,8 +98,8 @@ pub(crate) fn straighten_borders(
             count[a as usize] + to_a - to_b,
             count[b as usize] + to_b - to_a,
         );
-        if !visits.connected(twin, face_chart, &band, a, na)
-            || !visits.connected(twin, face_chart, &band, b, nb)
+        if !visits.stays_whole(twin, face_chart, &band, a, na)
+            || !visits.stays_whole(twin, face_chart, &band, b, nb)
         {
             for (&f, &c) in band.faces.iter().zip(&old) {
                 face_chart[f as usize] = c;
@@ -131,6 +134,50 @@ impl Visits {
             generation: 0,
             queue: Vec::new(),
         }
+    }
+
+    /// Whether chart `c` (of `n` faces) is still edge-connected after its band was
+    /// relabelled. Its faces outside the band all reach the band's outermost ring, which never
+    /// moves, so if the chart's faces within the band are connected among themselves the whole
+    /// chart is: that search costs the band's size. Only when it fails (the band met the
+    /// chart in two places) is the whole chart searched.
+    fn stays_whole(
+        &mut self,
+        twin: &[u32],
+        face_chart: &[u32],
+        band: &Band,
+        c: u32,
+        n: usize,
+    ) -> bool {
+        let inside = band
+            .faces
+            .iter()
+            .filter(|&&f| face_chart[f as usize] == c)
+            .count();
+        let Some(&start) = band.faces.iter().find(|&&f| face_chart[f as usize] == c) else {
+            return n == 0;
+        };
+        self.generation += 1;
+        let g = self.generation;
+        self.queue.clear();
+        self.queue.push(start);
+        self.stamp[start as usize] = g;
+        let mut head = 0;
+        while head < self.queue.len() {
+            let f = self.queue[head];
+            head += 1;
+            for k in 0..3 {
+                let t = twin[(f * 3 + k) as usize];
+                if t != NONE {
+                    let h = (t / 3) as usize;
+                    if face_chart[h] == c && self.stamp[h] != g && band.local.get(t / 3).is_some() {
+                        self.stamp[h] = g;
+                        self.queue.push(t / 3);
+                    }
+                }
+            }
+        }
+        self.queue.len() == inside || self.connected(twin, face_chart, band, c, n)
     }
 
     /// Whether the `n` faces of chart `c` are edge-connected (searched from a face of the
@@ -175,8 +222,41 @@ impl Visits {
 struct Band {
     faces: Vec<u32>,
     ring: Vec<u32>,
-    local: crate::hash::FastMap<u32, u32>,
+    local: Slots,
     flow: Flow,
+}
+
+/// Band-local index per surface face, valid for the current generation only: clearing costs
+/// nothing, and a lookup is an array read instead of a hash.
+#[derive(Default)]
+struct Slots {
+    slot: Vec<u32>,
+    mark: Vec<u32>,
+    generation: u32,
+}
+
+impl Slots {
+    fn new(faces: usize) -> Slots {
+        Slots {
+            slot: vec![0; faces],
+            mark: vec![0; faces],
+            generation: 0,
+        }
+    }
+
+    fn clear(&mut self) {
+        self.generation += 1;
+    }
+
+    fn insert(&mut self, f: u32, i: u32) {
+        self.slot[f as usize] = i;
+        self.mark[f as usize] = self.generation;
+    }
+
+    fn get(&self, f: u32) -> Option<u32> {
+        let f = f as usize;
+        (self.mark.get(f) == Some(&self.generation) && self.generation > 0).then(|| self.slot[f])
+    }
 }
 
 impl Band {
@@ -226,7 +306,7 @@ impl Band {
                     continue;
                 }
                 let g = t / 3;
-                if label(g) == label(f) && !self.local.contains_key(&g) {
+                if label(g) == label(f) && self.local.get(g).is_none() {
                     self.local.insert(g, self.faces.len() as u32);
                     self.faces.push(g);
                     self.ring.push(r + 1);
@@ -272,7 +352,7 @@ impl Band {
                 }
                 let len = geom.edge_len[h] * crease_discount(geom, f, g);
                 scale = scale.max(len);
-                if let Some(&j) = self.local.get(&g)
+                if let Some(j) = self.local.get(g)
                     && (j as usize) > i
                 {
                     self.flow.add(i, j as usize, len);
