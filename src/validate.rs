@@ -254,32 +254,53 @@ pub fn overlapping_pairs(tris: &[[[f64; 2]; 3]]) -> usize {
         let (y0, y1) = (cell(b[0][1], 1), cell(b[1][1], 1));
         (y0..=y1).flat_map(move |y| (x0..=x1).map(move |x| y * side + x))
     };
-    let mut grid: Vec<Vec<u32>> = vec![Vec::new(); side * side];
+    // Cells as one flat array (counting sort): start[c]..start[c + 1] lists the triangles
+    // whose box meets cell c, in index order.
+    let mut start = vec![0u32; side * side + 1];
+    for b in &boxes {
+        for c in cells(b) {
+            start[c + 1] += 1;
+        }
+    }
+    for c in 0..side * side {
+        start[c + 1] += start[c];
+    }
+    let mut fill = start.clone();
+    let mut members = vec![0u32; start[side * side] as usize];
     for (i, b) in boxes.iter().enumerate() {
         for c in cells(b) {
-            grid[c].push(i as u32);
+            members[fill[c] as usize] = i as u32;
+            fill[c] += 1;
         }
     }
     // Each triangle tests the earlier ones sharing a cell with it, in parallel; interiors can
-    // only meet where the boxes overlap with positive area. The count is an integer sum, the
-    // same for any thread count.
+    // only meet where the boxes overlap with positive area. A pair sharing several cells is
+    // tested in one only: the cell holding the lower-left corner of the boxes' overlap. The
+    // count is an integer sum, the same for any thread count.
     use rayon::prelude::*;
     (0..n)
         .into_par_iter()
         .map(|i| {
             let b = &boxes[i];
-            let mut seen: Vec<u32> = cells(b)
-                .flat_map(|c| grid[c].iter().copied().take_while(|&j| (j as usize) < i))
-                .collect();
-            seen.sort_unstable();
-            seen.dedup();
-            seen.iter()
-                .filter(|&&j| {
-                    let o = &boxes[j as usize];
-                    o[0][0] < b[1][0] && b[0][0] < o[1][0] && o[0][1] < b[1][1] && b[0][1] < o[1][1]
+            cells(b)
+                .map(|c| {
+                    members[start[c] as usize..start[c + 1] as usize]
+                        .iter()
+                        .take_while(|&&j| (j as usize) < i)
+                        .filter(|&&j| {
+                            let o = &boxes[j as usize];
+                            o[0][0] < b[1][0]
+                                && b[0][0] < o[1][0]
+                                && o[0][1] < b[1][1]
+                                && b[0][1] < o[1][1]
+                                && cell(o[0][1].max(b[0][1]), 1) * side
+                                    + cell(o[0][0].max(b[0][0]), 0)
+                                    == c
+                        })
+                        .filter(|&&j| triangles_overlap(&tris[i], &tris[j as usize]))
+                        .count()
                 })
-                .filter(|&&j| triangles_overlap(&tris[i], &tris[j as usize]))
-                .count()
+                .sum::<usize>()
         })
         .sum()
 }
@@ -299,6 +320,34 @@ mod overlap_tests {
         assert!(triangles_overlap(&a, &d));
         assert!(triangles_overlap(&a, &a));
         assert_eq!(overlapping_pairs(&[a, b, c, d]), 3);
+    }
+
+    #[test]
+    fn grid_count_equals_brute_force() {
+        // Random triangles of mixed sizes (many share grid cells, some span many): every
+        // overlapping pair counted exactly once.
+        let mut s = 0x9e37_79b9_7f4a_7c15u64;
+        let mut r = move || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let tris: Vec<[[f64; 2]; 3]> = (0..400)
+            .map(|k| {
+                let size = if k % 50 == 0 { 0.5 } else { 0.03 };
+                let o = [r(), r()];
+                [0, 1, 2].map(|_| [o[0] + size * r(), o[1] + size * r()])
+            })
+            .collect();
+        let mut brute = 0;
+        for i in 0..tris.len() {
+            for j in 0..i {
+                brute += usize::from(triangles_overlap(&tris[i], &tris[j]));
+            }
+        }
+        assert!(brute > 50, "{brute}");
+        assert_eq!(overlapping_pairs(&tris), brute);
     }
 }
 
