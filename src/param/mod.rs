@@ -498,7 +498,7 @@ pub fn output_mesh(
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
     /// A jittered planar grid in 3D, tilted out of the xy plane.
@@ -558,7 +558,7 @@ mod tests {
     }
 
     /// A (u, v)-grid surface with its boundary loop, counter-clockwise in (u, v).
-    pub(super) fn grid_surface(
+    pub(crate) fn grid_surface(
         n: u32,
         f: impl Fn(f64, f64) -> [f64; 3],
     ) -> (Vec<[f64; 3]>, Vec<[u32; 3]>, Vec<u32>) {

@@ -42,17 +42,7 @@ pub(crate) fn straighten_borders(
     scope: &[u32],
     only: Option<(u32, u32)>,
 ) {
-    let nc = face_chart
-        .iter()
-        .map(|&c| c as usize + 1)
-        .max()
-        .unwrap_or(0);
-    let mut normal_sum = vec![[0.0f64; 3]; nc];
-    let mut count = vec![0usize; nc];
-    for (f, &c) in face_chart.iter().enumerate() {
-        add_scaled(&mut normal_sum[c as usize], geom.normal[f], geom.area[f]);
-        count[c as usize] += 1;
-    }
+    let (mut normal_sum, mut count) = super::chart_normal_sums(geom, face_chart);
     // Border faces per chart pair.
     let mut borders: crate::hash::FastMap<(u32, u32), Vec<u32>> = Default::default();
     for &f in scope {
@@ -149,50 +139,28 @@ impl Visits {
         c: u32,
         n: usize,
     ) -> bool {
+        let Some(&start) = band.faces.iter().find(|&&f| face_chart[f as usize] == c) else {
+            return n == 0;
+        };
         let inside = band
             .faces
             .iter()
             .filter(|&&f| face_chart[f as usize] == c)
             .count();
-        let Some(&start) = band.faces.iter().find(|&&f| face_chart[f as usize] == c) else {
-            return n == 0;
-        };
-        self.generation += 1;
-        let g = self.generation;
-        self.queue.clear();
-        self.queue.push(start);
-        self.stamp[start as usize] = g;
-        let mut head = 0;
-        while head < self.queue.len() {
-            let f = self.queue[head];
-            head += 1;
-            for k in 0..3 {
-                let t = twin[(f * 3 + k) as usize];
-                if t != NONE {
-                    let h = (t / 3) as usize;
-                    if face_chart[h] == c && self.stamp[h] != g && band.local.get(t / 3).is_some() {
-                        self.stamp[h] = g;
-                        self.queue.push(t / 3);
-                    }
-                }
-            }
-        }
-        self.queue.len() == inside || self.connected(twin, face_chart, band, c, n)
+        self.reach(twin, face_chart, start, Some(&band.local)) == inside
+            || self.reach(twin, face_chart, start, None) == n
     }
 
-    /// Whether the `n` faces of chart `c` are edge-connected (searched from a face of the
-    /// band).
-    fn connected(
+    /// How many faces of `start`'s chart a breadth-first search from it reaches, through
+    /// faces of `within` only when given.
+    fn reach(
         &mut self,
         twin: &[u32],
         face_chart: &[u32],
-        band: &Band,
-        c: u32,
-        n: usize,
-    ) -> bool {
-        let Some(&start) = band.faces.iter().find(|&&f| face_chart[f as usize] == c) else {
-            return n == 0;
-        };
+        start: u32,
+        within: Option<&Slots>,
+    ) -> usize {
+        let c = face_chart[start as usize];
         self.generation += 1;
         let g = self.generation;
         self.queue.clear();
@@ -204,16 +172,20 @@ impl Visits {
             head += 1;
             for k in 0..3 {
                 let t = twin[(f * 3 + k) as usize];
-                if t != NONE {
-                    let h = (t / 3) as usize;
-                    if face_chart[h] == c && self.stamp[h] != g {
-                        self.stamp[h] = g;
-                        self.queue.push(t / 3);
-                    }
+                if t == NONE {
+                    continue;
+                }
+                let h = t / 3;
+                if face_chart[h as usize] == c
+                    && self.stamp[h as usize] != g
+                    && within.is_none_or(|w| w.get(h).is_some())
+                {
+                    self.stamp[h as usize] = g;
+                    self.queue.push(h);
                 }
             }
         }
-        self.queue.len() == n
+        self.queue.len()
     }
 }
 
@@ -504,20 +476,8 @@ mod tests {
     /// A flat n×n grid of unit squares (two triangles each, face 2k and 2k+1 in square k), its
     /// face geometry and twins.
     fn grid(n: u32, cfg: &SegmentConfig) -> (FaceGeom, Vec<u32>) {
-        let mut pos = Vec::new();
-        for j in 0..=n {
-            for i in 0..=n {
-                pos.push([i as f64, j as f64, 0.0]);
-            }
-        }
-        let id = |i: u32, j: u32| j * (n + 1) + i;
-        let mut faces = Vec::new();
-        for j in 0..n {
-            for i in 0..n {
-                faces.push([id(i, j), id(i + 1, j), id(i + 1, j + 1)]);
-                faces.push([id(i, j), id(i + 1, j + 1), id(i, j + 1)]);
-            }
-        }
+        let (pos, faces, _) =
+            crate::param::tests::grid_surface(n, |u, v| [u * n as f64, v * n as f64, 0.0]);
         let mesh = Mesh::from_triangles(pos, faces, "grid");
         let (surface, _) = clean(&mesh, &CleanConfig::default()).unwrap();
         let topo = Topology::build(&surface.faces, surface.positions.len()).unwrap();
@@ -558,12 +518,12 @@ mod tests {
         let left = face_chart.iter().filter(|&&c| c == 0).count();
         assert!((100..=188).contains(&left), "{left}");
         let mut visits = Visits::new(face_chart.len());
-        let band = Band {
-            faces: all,
-            ..Band::default()
-        };
-        assert!(visits.connected(&twin, &face_chart, &band, 0, left));
-        assert!(visits.connected(&twin, &face_chart, &band, 1, face_chart.len() - left));
+        let first = |c: u32| face_chart.iter().position(|&x| x == c).unwrap() as u32;
+        assert_eq!(visits.reach(&twin, &face_chart, first(0), None), left);
+        assert_eq!(
+            visits.reach(&twin, &face_chart, first(1), None),
+            face_chart.len() - left
+        );
     }
 
     #[test]

@@ -589,6 +589,22 @@ const SMALL_CHART_SHARE: f64 = 0.002;
 /// beyond the growth cone, but never folded over, so the chart still projects without flips.
 const SMALL_CHART_COS: f64 = 0.087_155_742_747_658_17;
 
+/// Area-weighted normal sum and face count per chart, which border moves keep up to date.
+fn chart_normal_sums(geom: &FaceGeom, face_chart: &[u32]) -> (Vec<[f64; 3]>, Vec<usize>) {
+    let nc = face_chart
+        .iter()
+        .map(|&c| c as usize + 1)
+        .max()
+        .unwrap_or(0);
+    let mut normal_sum = vec![[0.0f64; 3]; nc];
+    let mut count = vec![0usize; nc];
+    for (f, &c) in face_chart.iter().enumerate() {
+        add_scaled(&mut normal_sum[c as usize], geom.normal[f], geom.area[f]);
+        count[c as usize] += 1;
+    }
+    (normal_sum, count)
+}
+
 /// Straightens chart borders: a face with two of its edges on one neighbouring chart's border
 /// (a tooth of a zig-zag) moves to that chart when it fits its normal cone and no constraint
 /// edge is in the way. Such a face touches its own chart along one edge only, so moving it
@@ -601,17 +617,7 @@ fn smooth_borders(
     cos_max: f64,
     candidates: &[u32],
 ) {
-    let nc = face_chart
-        .iter()
-        .map(|&c| c as usize + 1)
-        .max()
-        .unwrap_or(0);
-    let mut normal_sum = vec![[0.0f64; 3]; nc];
-    let mut count = vec![0usize; nc];
-    for (f, &c) in face_chart.iter().enumerate() {
-        add_scaled(&mut normal_sum[c as usize], geom.normal[f], geom.area[f]);
-        count[c as usize] += 1;
-    }
+    let (mut normal_sum, mut count) = chart_normal_sums(geom, face_chart);
     for _pass in 0..8 {
         let mut moved = false;
         for &f in candidates {
