@@ -236,13 +236,23 @@ impl MeshError {
 
 /// Reads a mesh file, choosing the loader by extension.
 pub fn load(path: &Path) -> Result<Asset, MeshError> {
-    let format = Format::from_path(path).ok_or_else(|| MeshError::UnknownFormat {
+    Format::from_path(path).ok_or_else(|| MeshError::UnknownFormat {
         path: path.to_path_buf(),
     })?;
     let bytes = std::fs::read(path).map_err(|e| MeshError::io(path, e))?;
+    load_bytes(path, &bytes)
+}
+
+/// [`load`] from the file's bytes already read (a batch hashes them for its content key
+/// first); `path` names the file in errors, gives the format and locates a `.gltf`'s
+/// external buffers and images.
+pub fn load_bytes(path: &Path, bytes: &[u8]) -> Result<Asset, MeshError> {
+    let format = Format::from_path(path).ok_or_else(|| MeshError::UnknownFormat {
+        path: path.to_path_buf(),
+    })?;
     let asset = match format {
-        Format::Obj => obj::parse(path, &bytes)?,
-        Format::Gltf | Format::Glb => gltf_io::parse(path, &bytes)?,
+        Format::Obj => obj::parse(path, bytes)?,
+        Format::Gltf | Format::Glb => gltf_io::parse(path, bytes)?,
     };
     if asset.mesh.faces.is_empty() {
         return Err(MeshError::Empty {

@@ -181,15 +181,18 @@ const OUTPUT_REVISION: u32 = 4;
 /// The asset's content key: unfold's version, the run settings, the effective config, the
 /// input's bytes and those of the files a `.gltf` references. `None` if the input cannot be
 /// read (the asset will fail and report why).
-fn content_key(asset: &PlannedAsset, run: &crate::config::RunConfig) -> Option<String> {
-    let bytes = std::fs::read(&asset.input).ok()?;
+fn content_key(
+    asset: &PlannedAsset,
+    run: &crate::config::RunConfig,
+    bytes: &[u8],
+) -> Option<String> {
     let mut h = fnv(env!("CARGO_PKG_VERSION").as_bytes(), FNV_SEED);
     h = fnv(&OUTPUT_REVISION.to_le_bytes(), h);
     h = fnv(serde_json::to_string(run).ok()?.as_bytes(), h);
     h = fnv(serde_json::to_string(&asset.config).ok()?.as_bytes(), h);
-    h = fnv(&bytes, h);
+    h = fnv(bytes, h);
     if Format::from_path(&asset.input) == Some(Format::Gltf)
-        && let Ok(json) = serde_json::from_slice::<serde_json::Value>(&bytes)
+        && let Ok(json) = serde_json::from_slice::<serde_json::Value>(bytes)
     {
         let dir = asset.input.parent().unwrap_or(Path::new("."));
         for list in ["buffers", "images"] {
@@ -259,7 +262,12 @@ fn run_asset(
 ) -> AssetEntry {
     let t0 = Instant::now();
     let state_path = out.join(".unfold").join(format!("{}.json", asset.name));
-    let key = content_key(asset, &batch.run);
+    // The input is read once: hashed for the key here, parsed from the same bytes below.
+    let input = std::fs::read(&asset.input);
+    let key = input
+        .as_ref()
+        .ok()
+        .and_then(|bytes| content_key(asset, &batch.run, bytes));
     if let (Some(key), Ok(text)) = (&key, std::fs::read(&state_path))
         && let Ok(state) = serde_json::from_slice::<State>(&text)
         && state.key == *key
@@ -273,7 +281,7 @@ fn run_asset(
         };
     }
     let work = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        process(asset, batch, out, &|stage| {
+        process(asset, batch, out, input, &|stage| {
             observe(Progress::Stage {
                 asset: &asset.name,
                 stage,
@@ -338,6 +346,7 @@ fn process(
     asset: &PlannedAsset,
     batch: &BatchConfig,
     out: &Path,
+    input: std::io::Result<Vec<u8>>,
     stage_done: &dyn Fn(Stage),
 ) -> Result<(Vec<String>, UnwrapSummary), String> {
     let chain = |e: &dyn std::error::Error| {
@@ -350,7 +359,9 @@ fn process(
         }
         s
     };
-    let loaded = mesh::load(&asset.input).map_err(|e| chain(&e))?;
+    let bytes = input.map_err(|e| chain(&mesh::MeshError::io(&asset.input, e)))?;
+    let loaded = mesh::load_bytes(&asset.input, &bytes).map_err(|e| chain(&e))?;
+    drop(bytes);
     stage_done(Stage::Load);
     let done = crate::pipeline::unwrap_observed(&loaded, &asset.config, stage_done)
         .map_err(|e| format!("{}: {}", asset.input.display(), chain(&e)))?;
