@@ -8,8 +8,8 @@
 //! where a tooth is a staircase of several faces. Here the faces within [`BAND_RINGS`] rings
 //! of the border may change sides, the faces at the band's edge keep theirs, and the labelling
 //! with the shortest border in between is a minimum s–t cut of the band's dual graph (edge
-//! capacity: the mesh edge's length). It is taken only when it is shorter and keeps both
-//! charts connected.
+//! capacity: the mesh edge's length, discounted across creases by [`crease_discount`]). It is
+//! taken only when it is shorter and keeps both charts connected.
 
 use std::collections::VecDeque;
 
@@ -31,9 +31,9 @@ fn crease_discount(geom: &FaceGeom, f: u32, g: u32) -> f64 {
 }
 
 /// Straightens every border between two charts that touches a face of `scope` (pairs in
-/// order of chart ids), or only the border of the pair `only`. A face may join the other chart only if it lies within `cos_max` of
-/// that chart's mean normal (−1: any), is not beside a third chart, and no constraint edge of
-/// it would change sides.
+/// order of chart ids), or only the border of the pair `only`. A face may join the other
+/// chart only if it lies within `cos_max` of that chart's mean normal (−1: any), is not
+/// beside a third chart, and no constraint edge of it would change sides.
 pub(crate) fn straighten_borders(
     geom: &FaceGeom,
     twin: &[u32],
@@ -405,24 +405,49 @@ impl Flow {
         self.level[t] >= 0
     }
 
-    fn dfs(&mut self, u: usize, t: usize, pushed: f64) -> f64 {
-        if u == t {
-            return pushed;
-        }
-        while self.iter[u] != END {
-            let e = self.iter[u];
-            let v = self.to[e];
-            if self.cap[e] > 0.0 && self.level[v] == self.level[u] + 1 {
-                let d = self.dfs(v, t, pushed.min(self.cap[e]));
-                if d > 0.0 {
+    /// One augmenting path along the level graph, found depth-first without recursion (a
+    /// band can be thousands of faces long), pushed; returns the flow it carried (0: none
+    /// left in this phase). `iter` holds each node's next untried edge.
+    fn augment(&mut self, s: usize, t: usize) -> f64 {
+        let mut path: Vec<usize> = Vec::new();
+        let mut u = s;
+        loop {
+            if u == t {
+                let d = path
+                    .iter()
+                    .map(|&e| self.cap[e])
+                    .fold(f64::INFINITY, f64::min);
+                for &e in &path {
                     self.cap[e] -= d;
                     self.cap[e ^ 1] += d;
-                    return d;
+                }
+                return d;
+            }
+            let mut next = None;
+            while self.iter[u] != END {
+                let e = self.iter[u];
+                let v = self.to[e];
+                if self.cap[e] > 0.0 && self.level[v] == self.level[u] + 1 {
+                    next = Some(e);
+                    break;
+                }
+                self.iter[u] = self.next[e];
+            }
+            match next {
+                Some(e) => {
+                    path.push(e);
+                    u = self.to[e];
+                }
+                // A dead end: back up and never try the edge that led here again.
+                None => {
+                    let Some(e) = path.pop() else {
+                        return 0.0;
+                    };
+                    u = self.to[e ^ 1];
+                    self.iter[u] = self.next[e];
                 }
             }
-            self.iter[u] = self.next[e];
         }
-        0.0
     }
 
     /// The maximum flow from `s` to `t` (infinite when an infinite path joins them).
@@ -432,7 +457,7 @@ impl Flow {
             self.iter.clear();
             self.iter.extend_from_slice(&self.head);
             loop {
-                let d = self.dfs(s, t, f64::INFINITY);
+                let d = self.augment(s, t);
                 if d <= 0.0 {
                     break;
                 }
