@@ -326,13 +326,7 @@ mod overlap_tests {
     fn grid_count_equals_brute_force() {
         // Random triangles of mixed sizes (many share grid cells, some span many): every
         // overlapping pair counted exactly once.
-        let mut s = 0x9e37_79b9_7f4a_7c15u64;
-        let mut r = move || {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
-            (s >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut r = crate::pack::tests::rng(0x9e37_79b9_7f4a_7c15);
         let tris: Vec<[[f64; 2]; 3]> = (0..400)
             .map(|k| {
                 let size = if k % 50 == 0 { 0.5 } else { 0.03 };

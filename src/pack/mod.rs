@@ -517,7 +517,7 @@ fn extent(points: &[[f64; 2]], ang: f64) -> (f64, f64) {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::validate::{atlas_raster, overlapping_pairs};
 
@@ -579,7 +579,7 @@ mod tests {
     }
 
     /// A small deterministic generator (xorshift), so tests need no extra crate.
-    fn rng(seed: u64) -> impl FnMut() -> f64 {
+    pub(crate) fn rng(seed: u64) -> impl FnMut() -> f64 {
         let mut s = seed.max(1);
         move || {
             s ^= s << 13;
