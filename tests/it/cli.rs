@@ -69,20 +69,8 @@ fn samples_command_writes_every_sample() {
 fn unwrap_warns_about_what_cleanup_worked_around_and_reports_it() {
     let dir = temp_dir("cli-warnings");
     let run = |input: &Path| {
-        let out = dir.join("out.obj");
-        let rep = dir.join("rep.json");
-        let o = unfold(&[
-            "unwrap",
-            input.to_str().unwrap(),
-            "-o",
-            out.to_str().unwrap(),
-            "--report",
-            rep.to_str().unwrap(),
-        ]);
+        let (o, _, json) = unwrap_with_report(input, &dir);
         let err = String::from_utf8_lossy(&o.stderr).into_owned();
-        assert_eq!(o.status.code(), Some(0), "{err}");
-        let json: serde_json::Value =
-            serde_json::from_slice(&std::fs::read(&rep).unwrap()).unwrap();
         (err, json["warnings"].as_array().expect("warnings").len())
     };
     let (err, n) = run(&corpus("xatlas-edge-cases/zero_area_face.obj"));

@@ -84,6 +84,23 @@ pub fn assert_success(o: &Output) {
     );
 }
 
+/// `unfold unwrap INPUT -o DIR/out.obj --report DIR/report.json`, asserted to exit 0: the
+/// run's output (for its stderr), the written mesh and the parsed report.
+pub fn unwrap_with_report(input: &Path, dir: &Path) -> (Output, PathBuf, serde_json::Value) {
+    let (out, rep) = (dir.join("out.obj"), dir.join("report.json"));
+    let o = unfold(&[
+        "unwrap",
+        input.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--report",
+        rep.to_str().unwrap(),
+    ]);
+    assert_success(&o);
+    let report = serde_json::from_slice(&std::fs::read(&rep).unwrap()).unwrap();
+    (o, out, report)
+}
+
 pub fn unfold(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_unfold"))
         .args(args)

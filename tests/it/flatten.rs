@@ -197,22 +197,7 @@ fn unwrap_outputs_pass_the_independent_checker() {
         "fandisk.obj",
     ] {
         let src = corpus(name);
-        let out = dir.join("out.obj");
-        let rep = dir.join("report.json");
-        let o = unfold(&[
-            "unwrap",
-            src.to_str().unwrap(),
-            "-o",
-            out.to_str().unwrap(),
-            "--report",
-            rep.to_str().unwrap(),
-        ]);
-        assert_eq!(
-            o.status.code(),
-            Some(0),
-            "{name}: {}",
-            String::from_utf8_lossy(&o.stderr)
-        );
+        let (_, out, r) = unwrap_with_report(&src, &dir);
         let e = std::process::Command::new(&py)
             .args([tool.as_os_str(), src.as_os_str(), out.as_os_str()])
             .args(["--resolution", "1024", "--padding", "2"])
@@ -239,7 +224,6 @@ fn unwrap_outputs_pass_the_independent_checker() {
         ] {
             assert_eq!(find(k), 0, "{name}: {k}");
         }
-        let r: serde_json::Value = serde_json::from_slice(&std::fs::read(&rep).unwrap()).unwrap();
         assert_eq!(r["distortion"]["flipped_faces"], 0);
         // The report measures f32 UVs in memory; the checker reads their decimal text. Both
         // round the same values, so they agree far below any meaningful difference (values near
