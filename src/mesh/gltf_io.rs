@@ -1072,9 +1072,6 @@ fn drop_unreferenced_views(root: &mut Value, bin: &[u8]) -> Vec<u8> {
             kept.push(v);
         }
     }
-    while !out.len().is_multiple_of(4) {
-        out.push(0);
-    }
     if count > 0 {
         root["bufferViews"] = Value::Array(kept);
     }
