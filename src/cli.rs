@@ -375,14 +375,14 @@ fn inspect_text(r: &InspectReport) -> String {
     let c = &r.cleanup;
     let _ = writeln!(
         s,
-        "  cleanup  welded {} vertices (distance {:.3e}); set aside: {} collapsed, {} zero-area, {} duplicate, {} double-sided, {} non-finite",
+        "  cleanup  welded {} vertices (distance {:.3e}); set aside: {} collapsed, {} zero-area, {} duplicate, {} non-finite; {} double-sided (back layer)",
         c.welded_vertices,
         c.weld_distance,
         c.collapsed_faces,
         c.zero_area_faces,
         c.duplicate_faces,
-        c.double_sided_faces,
-        c.non_finite_faces
+        c.non_finite_faces,
+        c.double_sided_faces
     );
     let _ = writeln!(
         s,

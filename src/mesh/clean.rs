@@ -5,8 +5,10 @@
 //! 2. vertices are welded by position within a tolerance relative to the bounding-box diagonal
 //!    (files split vertices at UV and normal seams; topology must not see those splits);
 //! 3. faces that collapse (a repeated welded vertex, or zero area) and faces that repeat another
-//!    face (same or opposite winding, i.e. double-sided copies) are set aside, each with a
-//!    *host* face whose chart it will borrow UVs from;
+//!    face with the same winding are set aside, each with a *host* face whose chart it will
+//!    borrow UVs from; a face repeating another with the opposite winding (a double-sided
+//!    copy: foliage cards, cloth) is a surface of its own, the *back layer*, on vertices of its
+//!    own, so each side gets texels of its own instead of a point;
 //! 4. non-manifold edges (more than two faces, or two faces winding the same way) are split
 //!    into manifold pairs and boundaries, and vertices whose faces form several fans are split
 //!    into one vertex per fan.
@@ -67,8 +69,6 @@ pub enum SetAsideReason {
     ZeroArea,
     /// Repeats an earlier face with the same winding.
     Duplicate,
-    /// Repeats an earlier face with the opposite winding (a double-sided copy).
-    DoubleSided,
 }
 
 /// A face kept out of the surface, and the surface face whose chart will give it UVs.
@@ -106,7 +106,7 @@ pub struct CleanupReport {
     pub zero_area_faces: usize,
     /// Faces repeating another with the same winding.
     pub duplicate_faces: usize,
-    /// Faces repeating another with opposite winding.
+    /// Faces repeating another with opposite winding: kept, as the back layer.
     pub double_sided_faces: usize,
     /// Edges shared by more than two faces, or by two faces winding the same way.
     pub non_manifold_edges: usize,
@@ -122,7 +122,10 @@ pub struct CleanupReport {
 impl CleanupReport {
     /// True when cleanup changed nothing but exact-duplicate welding.
     pub fn is_clean(&self) -> bool {
-        self.set_aside.is_empty() && self.non_manifold_edges == 0 && self.split_vertices == 0
+        self.set_aside.is_empty()
+            && self.double_sided_faces == 0
+            && self.non_manifold_edges == 0
+            && self.split_vertices == 0
     }
 }
 
@@ -203,6 +206,7 @@ pub fn clean(mesh: &Mesh, cfg: &CleanConfig) -> Result<(Surface, CleanupReport),
     let mut active: Vec<u32> = Vec::with_capacity(mesh.faces.len());
     let mut seen: FastMap<[u32; 3], u32> = FastMap::default();
     let mut pending: Vec<(u32, SetAsideReason, Option<u32>)> = Vec::new();
+    let mut back: FastSet<u32> = FastSet::default();
     for (f, tri) in mesh.faces.iter().enumerate() {
         let f = f as u32;
         if tri.iter().any(|&v| !finite[v as usize]) {
@@ -231,9 +235,10 @@ pub fn clean(mesh: &Mesh, cfg: &CleanConfig) -> Result<(Surface, CleanupReport),
             pending.push((f, SetAsideReason::Duplicate, Some(orig)));
             continue;
         }
-        if let Some(&orig) = seen.get(&flipped) {
-            pending.push((f, SetAsideReason::DoubleSided, Some(orig)));
-            continue;
+        // A back face of a back face is a front face again (and one of its duplicates).
+        if seen.get(&flipped).is_some_and(|orig| !back.contains(orig)) {
+            back.insert(f);
+            report.double_sided_faces += 1;
         }
         seen.insert(key, f);
         active.push(f);
@@ -245,6 +250,20 @@ pub fn clean(mesh: &Mesh, cfg: &CleanConfig) -> Result<(Surface, CleanupReport),
         .map(|&f| mesh.faces[f as usize].map(|v| input_point[v as usize]))
         .collect();
     report.welded_euler = topology::raw_euler(&welded).2;
+    // The back layer runs on a second copy of the points. Sharing the front's would glue the
+    // two sides into a zero-thickness closed sheet along every edge, four faces to an edge.
+    let points = point_pos.len() as u32;
+    let welded: Vec<[u32; 3]> = active
+        .iter()
+        .zip(welded)
+        .map(|(f, t)| {
+            if back.contains(f) {
+                t.map(|p| p + points)
+            } else {
+                t
+            }
+        })
+        .collect();
 
     // Host faces for collapsed ones: any surviving face sharing a point, lowest index first.
     let mut point_face: Vec<u32> = vec![NONE; point_pos.len()];
@@ -269,14 +288,14 @@ pub fn clean(mesh: &Mesh, cfg: &CleanConfig) -> Result<(Surface, CleanupReport),
             SetAsideReason::CollapsedEdge => report.collapsed_faces += 1,
             SetAsideReason::ZeroArea => report.zero_area_faces += 1,
             SetAsideReason::Duplicate => report.duplicate_faces += 1,
-            SetAsideReason::DoubleSided => report.double_sided_faces += 1,
         }
         report.set_aside.push(SetAside { face, reason, host });
     }
 
     // 4. Manifold resolution.
     let mut faces = welded;
-    let mut vertex_point: Vec<u32> = (0..point_pos.len() as u32).collect();
+    // Unused ids (most of the back copy) vanish in the first round's renumbering.
+    let mut vertex_point: Vec<u32> = (0..points).chain(0..points).collect();
     let mut forced: FastSet<u64> = FastSet::default();
     const MAX_ROUNDS: usize = 64;
     let mut round = 0;
@@ -333,9 +352,16 @@ pub fn clean(mesh: &Mesh, cfg: &CleanConfig) -> Result<(Surface, CleanupReport),
         }
     }
 
-    let mut copies = vec![0usize; point_pos.len()];
-    for &p in &vertex_point {
-        copies[p as usize] += 1;
+    // Copies per point and layer: the back layer's own copy is not a split.
+    let mut in_back = vec![false; vertex_point.len()];
+    for (t, f) in faces.iter().zip(&active) {
+        if back.contains(f) {
+            t.iter().for_each(|&v| in_back[v as usize] = true);
+        }
+    }
+    let mut copies = vec![0usize; 2 * point_pos.len()];
+    for (&p, &b) in vertex_point.iter().zip(&in_back) {
+        copies[p as usize + if b { point_pos.len() } else { 0 }] += 1;
     }
     report.split_vertices = copies.iter().filter(|&&c| c > 1).count();
     report.added_vertices = copies.iter().map(|&c| c.saturating_sub(1)).sum();
@@ -447,4 +473,73 @@ fn weld(positions: &[[f64; 3]], finite: &[bool], distance: f64) -> (Vec<u32>, Ve
         point_of[i] = (points.len() - 1) as u32;
     }
     (point_of, points)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::topology::Topology;
+
+    fn tetrahedron() -> (Vec<[f64; 3]>, Vec<[u32; 3]>) {
+        let p = vec![
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [0.0, 0.0, 1.0],
+        ];
+        (p, vec![[0, 2, 1], [0, 1, 3], [1, 2, 3], [0, 3, 2]])
+    }
+
+    fn reversed(f: &[[u32; 3]]) -> Vec<[u32; 3]> {
+        f.iter().map(|&[a, b, c]| [a, c, b]).collect()
+    }
+
+    #[test]
+    fn a_closed_shell_written_inside_out_as_well_is_two_closed_shells() {
+        let (p, f) = tetrahedron();
+        let mut faces = f.clone();
+        faces.extend(reversed(&f));
+        let mesh = Mesh::from_triangles(p, faces, "t");
+        let (s, r) = clean(&mesh, &CleanConfig::default()).unwrap();
+        assert!(r.set_aside.is_empty());
+        assert_eq!(r.double_sided_faces, 4);
+        // Each side on vertices of its own: no edge with four faces, nothing split.
+        assert_eq!((r.non_manifold_edges, r.split_vertices), (0, 0));
+        assert_eq!((s.faces.len(), s.positions.len()), (8, 8));
+        assert_eq!(s.face_source, (0..8).collect::<Vec<u32>>());
+        let t = Topology::build(&s.faces, s.positions.len()).unwrap();
+        assert_eq!(t.components.len(), 2);
+        assert!(t.components.iter().all(|c| c.is_closed() && c.genus == 0));
+        // Every point has one vertex per side, at its place.
+        let mut per_point = vec![0; 4];
+        for (v, &pt) in s.vertex_point.iter().enumerate() {
+            per_point[pt as usize] += 1;
+            assert_eq!(s.positions[v], mesh.positions[pt as usize]);
+        }
+        assert_eq!(per_point, vec![2; 4]);
+        assert!(!r.is_clean());
+    }
+
+    #[test]
+    fn a_third_copy_of_a_double_sided_face_is_a_duplicate() {
+        let (p, f) = tetrahedron();
+        // Face 0, its back (front layer of nothing else), then face 0 again and its back again.
+        let faces = vec![f[0], reversed(&f[..1])[0], f[0], reversed(&f[..1])[0]];
+        let mesh = Mesh::from_triangles(p, faces, "t");
+        let (s, r) = clean(&mesh, &CleanConfig::default()).unwrap();
+        assert_eq!(r.double_sided_faces, 1);
+        let got: Vec<(u32, SetAsideReason, Option<u32>)> = r
+            .set_aside
+            .iter()
+            .map(|x| (x.face, x.reason, x.host))
+            .collect();
+        assert_eq!(
+            got,
+            vec![
+                (2, SetAsideReason::Duplicate, Some(0)),
+                (3, SetAsideReason::Duplicate, Some(1)),
+            ]
+        );
+        assert_eq!(s.faces.len(), 2);
+    }
 }

@@ -105,8 +105,8 @@ fn warnings(c: &crate::mesh::clean::CleanupReport, fallback_charts: usize) -> Ve
         "degenerate face(s) set aside: no UV area, UVs on a point of a neighbour",
     );
     say(
-        c.duplicate_faces + c.double_sided_faces,
-        "duplicate or double-sided face(s) set aside: UVs on a point of the face they repeat",
+        c.duplicate_faces,
+        "duplicate face(s) set aside: UVs on a point of the face they repeat",
     );
     say(
         c.non_manifold_edges,

@@ -136,17 +136,14 @@ fn xatlas_edge_cases_come_out_clean() {
     assert_eq!(r.set_aside[0].host, None);
     assert!(s.faces.is_empty() && t.components.is_empty());
 
-    // A plane written twice with opposite winding: the back copy is set aside, hosted by the
-    // front face it repeats.
+    // A plane written twice with opposite winding: the back copy is a layer of its own, a
+    // second disk on vertices of its own at the same places, and nothing is set aside.
     let (_, s, r, t) = case("double_sided.obj");
-    assert_eq!(reasons(&r), vec![SetAsideReason::DoubleSided; 2]);
-    assert_eq!(s.faces.len(), 2);
-    assert_eq!(t.components.len(), 1);
-    assert!(t.components[0].is_disk());
-    for x in &r.set_aside {
-        let host = x.host.expect("double-sided copy has a host");
-        assert!(s.face_source.contains(&host));
-    }
+    assert!(r.set_aside.is_empty());
+    assert_eq!((r.double_sided_faces, r.split_vertices), (2, 0));
+    assert_eq!((s.faces.len(), s.positions.len()), (4, 8));
+    assert_eq!(t.components.len(), 2);
+    assert!(t.components.iter().all(|c| c.is_disk()));
 
     // Two faces meeting along an edge whose vertices are duplicated: welding joins them.
     let (_, s, r, t) = case("duplicate_edge.obj");

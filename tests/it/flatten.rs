@@ -183,18 +183,23 @@ fn read_obj_f64(path: &Path) -> Triangles {
 }
 
 /// `unfold unwrap` end to end, judged by the independent checker: no flips, no overlaps, no
-/// padding violations, every UV in [0,1]², every chart a disk; and the report's distortion is
-/// the checker's.
+/// padding violations, every UV in [0,1]², every chart a disk, no mirrored chart, UV area on
+/// every face with 3D area (a double-sided plane's back included); and the report's distortion
+/// is the checker's.
 #[test]
 fn unwrap_outputs_pass_the_independent_checker() {
     let py = eval_python();
     let tool = meshes_dir().join("../tools/atlas_eval.py");
     let dir = temp_dir("unwrap-eval");
-    for name in [
-        "suzanne.obj",
-        "teapot.obj",
-        "xatlas-edge-cases/gazebo.obj",
-        "fandisk.obj",
+    // The footprint packer fills 0.58-0.76 of the square on the corpus (the shelf packer it
+    // replaced reached 0.35-0.55); the floors hold it above the old level. Two equal squares
+    // (a double-sided plane's two sides) fill at most half of a square.
+    for (name, floor) in [
+        ("suzanne.obj", 0.55),
+        ("teapot.obj", 0.55),
+        ("xatlas-edge-cases/gazebo.obj", 0.55),
+        ("xatlas-edge-cases/double_sided.obj", 0.45),
+        ("fandisk.obj", 0.55),
     ] {
         let src = corpus(name);
         let (_, out, r) = unwrap_with_report(&src, &dir);
@@ -221,9 +226,15 @@ fn unwrap_outputs_pass_the_independent_checker() {
             "padding_violations",
             "out_of_bounds_uvs",
             "non_disk_charts",
+            "mirrored_charts",
         ] {
             assert_eq!(find(k), 0, "{name}: {k}");
         }
+        assert_eq!(
+            find("degenerate_uv_faces"),
+            find("degenerate_3d_faces"),
+            "{name}: faces with 3D area but none in UV"
+        );
         assert_eq!(r["distortion"]["flipped_faces"], 0);
         // The report measures f32 UVs in memory; the checker reads their decimal text. Both
         // round the same values, so they agree far below any meaningful difference (values near
@@ -255,9 +266,7 @@ fn unwrap_outputs_pass_the_independent_checker() {
             (ours - theirs).abs() < 0.02,
             "{name}: utilization {ours} vs {theirs}"
         );
-        // The footprint packer fills 0.58-0.76 of the square on the corpus (the shelf packer it
-        // replaced reached 0.35-0.55); this holds it above the old level.
-        assert!(theirs > 0.55, "{name}: utilization {theirs}");
+        assert!(theirs > floor, "{name}: utilization {theirs}");
     }
 }
 
