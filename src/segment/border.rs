@@ -521,6 +521,26 @@ mod tests {
     }
 
     #[test]
+    fn a_split_leaves_both_halves_non_empty_even_when_the_set_is_disconnected() {
+        let n = 4;
+        let (geom, twin) = grid(n, &SegmentConfig::default());
+        let all = geom.area.len() as u32;
+        // Two faces in opposite corners: no path joins them within the set.
+        for set in [vec![0, all - 1], vec![0, 1, all - 1]] {
+            let mut charts = crate::segment::Charts {
+                face_chart: vec![0; all as usize],
+                count: 1,
+            };
+            let new = crate::segment::split_faces(&geom, &twin, &mut charts, &set);
+            let moved = set
+                .iter()
+                .filter(|&&f| charts.face_chart[f as usize] == new)
+                .count();
+            assert!(0 < moved && moved < set.len(), "{set:?}: {moved} moved");
+        }
+    }
+
+    #[test]
     fn a_staircase_border_becomes_straight() {
         let n = 12;
         let (geom, twin) = grid(n, &SegmentConfig::default());

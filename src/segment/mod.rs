@@ -919,12 +919,13 @@ fn split_while(
     while c < members.len() {
         if members[c].len() > 1 && too_bad(&members[c]) {
             let new_id = split_faces(geom, twin, charts, &members[c]) as usize;
-            let (keep, moved): (Vec<u32>, Vec<u32>) = members[c]
-                .iter()
-                .partition(|&&f| charts.face_chart[f as usize] == c as u32);
-            members[c] = keep;
-            members.push(moved);
+            members.push(Vec::new());
             debug_assert_eq!(members.len(), new_id + 1);
+            // Border smoothing may also hand faces to third charts: every list stays exact, or
+            // a chart would be split again over faces it no longer has, forever.
+            for f in std::mem::take(&mut members[c]) {
+                members[charts.face_chart[f as usize] as usize].push(f);
+            }
             // Re-check the same chart: it kept one half.
             continue;
         }
@@ -1022,8 +1023,15 @@ pub fn split_faces(geom: &FaceGeom, twin: &[u32], charts: &mut Charts, faces: &[
     let (d0, _) = dijkstra(&[0]);
     let a = far(&d0);
     let (d1, _) = dijkstra(&[a]);
-    let b = far(&d1);
-    let (_, owner) = dijkstra(&[a, b]);
+    // The second seed must be another face, even where distances tie at zero; when `a` reaches
+    // no other face the set is disconnected and `a`'s part stays, alone.
+    let b = Some(far(&d1))
+        .filter(|&b| b != a)
+        .or_else(|| (0..faces.len() as u32).find(|&i| i != a && d1[i as usize].is_finite()));
+    let (_, owner) = match b {
+        Some(b) => dijkstra(&[a, b]),
+        None => dijkstra(&[a]),
+    };
     let own = charts.face_chart[faces[0] as usize];
     let new_id = charts.count;
     charts.count += 1;
@@ -1034,6 +1042,10 @@ pub fn split_faces(geom: &FaceGeom, twin: &[u32], charts: &mut Charts, faces: &[
             charts.face_chart[f as usize] = new_id;
         }
     }
+    let voronoi: Vec<u32> = faces
+        .iter()
+        .map(|&f| charts.face_chart[f as usize])
+        .collect();
     // The Voronoi border zig-zags across triangle rows; straighten it.
     smooth_borders(geom, twin, &mut charts.face_chart, -1.0, faces);
     border::straighten_borders(
@@ -1044,6 +1056,17 @@ pub fn split_faces(geom: &FaceGeom, twin: &[u32], charts: &mut Charts, faces: &[
         faces,
         Some((own.min(new_id), own.max(new_id))),
     );
+    // Callers split until charts are good enough, so a split must leave both halves
+    // non-empty: if straightening moved a whole half across, the Voronoi halves stand.
+    let kept = faces
+        .iter()
+        .filter(|&&f| charts.face_chart[f as usize] == own)
+        .count();
+    if kept == 0 || kept == faces.len() {
+        for (&f, &c) in faces.iter().zip(&voronoi) {
+            charts.face_chart[f as usize] = c;
+        }
+    }
     new_id
 }
 

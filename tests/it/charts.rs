@@ -131,6 +131,57 @@ fn max_stretch_is_honoured() {
     }
 }
 
+/// Normal cones wider than a hemisphere let charts fold over; the segmentation then splits
+/// them until none does. A split that polished a face into a third chart once left that face
+/// on the new half's list, and the half was split over it forever: hence the time limit.
+#[test]
+fn wide_normal_cones_still_end_in_charts_that_do_not_fold_over() {
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        for name in ["cow.obj", "spot.obj"] {
+            let a = load(&corpus(name));
+            for max_angle in [110.0, 140.0, 170.0] {
+                let cfg = SegmentConfig {
+                    max_angle,
+                    ..SegmentConfig::default()
+                };
+                let (s, t, charts, c) = segment_and_cut(&a, &cfg);
+                let geom = segment::FaceGeom::new(&a.mesh, &s, &t, &cfg);
+                tx.send((name, max_angle, s, charts, c, geom)).unwrap();
+            }
+        }
+    });
+    for _ in 0..6 {
+        let (name, angle, s, charts, c, geom) = rx
+            .recv_timeout(std::time::Duration::from_secs(120))
+            .expect("segmentation with a wide normal cone did not finish");
+        let label = format!("{name} at {angle}°");
+        assert_all_disks(&label, &s, &c);
+        let mut sum = vec![[0.0f64; 3]; charts.count as usize];
+        for (f, &ch) in charts.face_chart.iter().enumerate() {
+            for (s, n) in sum[ch as usize].iter_mut().zip(geom.normal[f]) {
+                *s += n * geom.area[f];
+            }
+        }
+        let mut size = vec![0usize; charts.count as usize];
+        charts
+            .face_chart
+            .iter()
+            .for_each(|&ch| size[ch as usize] += 1);
+        for (f, &ch) in charts.face_chart.iter().enumerate() {
+            let m = sum[ch as usize];
+            let l = (m[0] * m[0] + m[1] * m[1] + m[2] * m[2]).sqrt();
+            let n = geom.normal[f];
+            let cos = (n[0] * m[0] + n[1] * m[1] + n[2] * m[2]) / l;
+            assert!(
+                size[ch as usize] == 1 || cos > 0.08,
+                "{label}: face {f} is {:.1}° off chart {ch}'s normal",
+                cos.acos().to_degrees()
+            );
+        }
+    }
+}
+
 #[test]
 fn hard_edges_and_materials_are_never_crossed() {
     // The crate's box edges carry split normals: each side is its own chart region.
