@@ -17,6 +17,8 @@ pub mod convex;
 pub mod lscm;
 pub mod refine;
 
+use std::sync::Arc;
+
 use rayon::prelude::*;
 use serde::Serialize;
 
@@ -27,6 +29,7 @@ use crate::mesh::clean::Surface;
 use crate::mesh::topology::Topology;
 use crate::segment::{self, Charts, SegmentConfig};
 use crate::validate::{self, ChartCheck};
+use refine::Refiner;
 
 /// Refinement iterations a chart's map gets before its stretch decides whether it is split:
 /// the preconditioned refinement does most of its work in these, and a chart that is split
@@ -173,6 +176,8 @@ struct Attempt {
     /// Area of the finished map's minimum bounding rectangle (the map is scaled to the
     /// chart's 3D area, so it compares with surface areas).
     rect_area: f64,
+    /// The refinement set up for the chart (LSCM maps), for the finishing iterations.
+    refiner: Option<Arc<refine::Refiner>>,
 }
 
 /// Maps a chart with `method`; a valid LSCM map is also scaled and refined for
@@ -191,14 +196,17 @@ fn attempt(
     .ok()?;
     let check = validate::check_chart(&chart.faces, &uv, &chart.boundary);
     let mut rect_area = 0.0;
+    let mut refiner = None;
     let (stretch, conformal) = if check.is_valid() {
         if method == Method::Lscm {
+            refiner = Refiner::new(&pos, &chart.faces).map(Arc::new);
             uv = finish(
                 surface,
                 chart,
                 uv,
                 cfg,
                 cfg.refine_iterations.min(DECIDE_ITERATIONS),
+                refiner.as_deref(),
             );
         }
         let d = chart_distortion(surface, chart, &uv);
@@ -216,25 +224,37 @@ fn attempt(
         stretch,
         conformal,
         rect_area,
+        refiner,
     })
 }
 
 /// Scales a valid map to the 3D area, then (when enabled) minimises the distortion energy from
-/// there; a refined map that is not valid is dropped in favour of the one it started from.
+/// there, with `refiner` when the chart has one set up; a refined map that is not valid is
+/// dropped in favour of the one it started from.
 fn finish(
     surface: &Surface,
     ch: &ChartMesh,
     mut start: Vec<[f64; 2]>,
     cfg: &ParamConfig,
     iterations: u32,
+    refiner: Option<&Refiner>,
 ) -> Vec<[f64; 2]> {
     normalise(surface, ch, &mut start);
     if iterations == 0 || ch.faces.len() < 2 {
         return start;
     }
-    let pos = chart_positions(surface, ch);
-    let Some(mut r) = refine::refine(&pos, &ch.faces, &start, cfg.angle_area_weight, iterations)
-    else {
+    let own;
+    let refiner = match refiner {
+        Some(r) => r,
+        None => match Refiner::new(&chart_positions(surface, ch), &ch.faces) {
+            Some(r) => {
+                own = r;
+                &own
+            }
+            None => return start,
+        },
+    };
+    let Some(mut r) = refiner.run(&start, cfg.angle_area_weight, iterations) else {
         return start;
     };
     if validate::check_chart(&ch.faces, &r, &ch.boundary).is_valid() {
@@ -358,7 +378,7 @@ pub fn flatten(
                     });
                 }
             };
-            uv.push(a.uv);
+            uv.push((a.uv, a.refiner));
             method.push(m);
             checks.push(a.check);
         }
@@ -369,12 +389,12 @@ pub fn flatten(
             .par_iter()
             .zip(uv)
             .zip(&method)
-            .map(|((ch, uv), m)| match m {
+            .map(|((ch, (uv, refiner)), m)| match m {
                 Method::Lscm => {
                     let rest = cfg.refine_iterations.saturating_sub(DECIDE_ITERATIONS);
-                    finish(surface, ch, uv, cfg, rest)
+                    finish(surface, ch, uv, cfg, rest, refiner.as_deref())
                 }
-                Method::MeanValue => finish(surface, ch, uv, cfg, cfg.refine_iterations),
+                Method::MeanValue => finish(surface, ch, uv, cfg, cfg.refine_iterations, None),
             })
             .collect();
         let added = c.charts.len().saturating_sub(initial_count);

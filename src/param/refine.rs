@@ -290,12 +290,42 @@ pub fn refine(
     eps: f64,
     iterations: u32,
 ) -> Option<Vec<[f64; 2]>> {
-    let tris = setup(positions, faces)?;
+    Refiner::new(positions, faces)?.run(uv, eps, iterations)
+}
+
+/// One chart's refinement problem. Its triangle constants and factorised preconditioner
+/// depend on the 3D triangles alone, so a chart refined in two passes (a few iterations to
+/// judge the chart, the rest once it is kept) sets up and factorises once.
+pub struct Refiner {
+    tris: Vec<Tri>,
+    precond: Option<Precond>,
+}
+
+impl Refiner {
+    /// `None` when a triangle has no area.
+    pub fn new(positions: &[[f64; 3]], faces: &[[u32; 3]]) -> Option<Refiner> {
+        let tris = setup(positions, faces)?;
+        let precond = Precond::new(&tris, positions.len());
+        Some(Refiner { tris, precond })
+    }
+
+    /// [`refine`] on this chart, `uv` over its vertices.
+    pub fn run(&self, uv: &[[f64; 2]], eps: f64, iterations: u32) -> Option<Vec<[f64; 2]>> {
+        lbfgs(&self.tris, self.precond.as_ref(), uv, eps, iterations)
+    }
+}
+
+fn lbfgs(
+    tris: &[Tri],
+    precond: Option<&Precond>,
+    uv: &[[f64; 2]],
+    eps: f64,
+    iterations: u32,
+) -> Option<Vec<[f64; 2]>> {
     let n = uv.len();
-    let precond = Precond::new(&tris, n);
     let mut x: Vec<[f64; 2]> = uv.to_vec();
     let mut g = vec![[0.0; 2]; n];
-    let mut fx = gradient(&tris, &x, eps, &mut g);
+    let mut fx = gradient(tris, &x, eps, &mut g);
     if !fx.is_finite() {
         return None;
     }
@@ -326,7 +356,7 @@ pub fn refine(
         // curvature pair (the secant condition sᵀ(K/γ)s = sᵀy); the first step is scaled to
         // unit length.
         let newest = k.checked_sub(1);
-        match &precond {
+        match precond {
             Some(p) => {
                 p.apply(&mut q);
                 if let Some(j) = newest {
@@ -362,7 +392,7 @@ pub fn refine(
             continue;
         }
         // Step: at most 90% of the way to the first flip, then Armijo backtracking.
-        let mut step = (0.9 * max_step(&tris, &x, &dir)).min(1.0);
+        let mut step = (0.9 * max_step(tris, &x, &dir)).min(1.0);
         let mut accepted = None;
         for _ in 0..30 {
             let trial: Vec<[f64; 2]> = x
@@ -370,7 +400,7 @@ pub fn refine(
                 .zip(&dir)
                 .map(|(p, d)| [p[0] + step * d[0], p[1] + step * d[1]])
                 .collect();
-            let ft = energy(&tris, &trial, eps);
+            let ft = energy(tris, &trial, eps);
             if ft.is_finite() && ft <= fx + 1e-4 * step * slope {
                 accepted = Some((trial, ft));
                 break;
@@ -381,7 +411,7 @@ pub fn refine(
             break;
         };
         let mut gn = vec![[0.0; 2]; n];
-        let fn_ = gradient(&tris, &xn, eps, &mut gn);
+        let fn_ = gradient(tris, &xn, eps, &mut gn);
         let s: Vec<[f64; 2]> = xn
             .iter()
             .zip(&x)
