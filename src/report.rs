@@ -13,8 +13,9 @@ use crate::mesh::topology::{self, Topology};
 use crate::mesh::{Asset, Format, Mesh};
 use crate::segment::{self, SegmentConfig};
 
-/// Version of the JSON report layout.
-pub const SCHEMA_VERSION: u32 = 1;
+/// Version of the JSON report layout. 2: `cleanup.double_sided_faces` counts faces kept as a
+/// back layer with charts of their own; they are no longer in `cleanup.set_aside`.
+pub const SCHEMA_VERSION: u32 = 2;
 
 /// `unfold inspect`: what the file holds, what cleanup did, and the topology it leaves.
 #[derive(Debug, Clone, Serialize)]

@@ -10,7 +10,7 @@ fn inspect_json_is_stable_and_complete() {
     let out = unfold(&["inspect", p.to_str().unwrap(), "--json"]);
     assert_eq!(out.status.code(), Some(0));
     let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    assert_eq!(r["schema_version"], 1);
+    assert_eq!(r["schema_version"], 2);
     assert_eq!(r["format"], "obj");
     assert_eq!(r["input"]["faces"], 20088);
     assert_eq!(r["surface"]["genus"], 1);
