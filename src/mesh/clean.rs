@@ -235,8 +235,8 @@ pub fn clean(mesh: &Mesh, cfg: &CleanConfig) -> Result<(Surface, CleanupReport),
             pending.push((f, SetAsideReason::Duplicate, Some(orig)));
             continue;
         }
-        // A back face of a back face is a front face again (and one of its duplicates).
-        if seen.get(&flipped).is_some_and(|orig| !back.contains(orig)) {
+        // (A repeat of either side matched `key` above: the flipped key is always a front face's.)
+        if seen.contains_key(&flipped) {
             back.insert(f);
             report.double_sided_faces += 1;
         }
@@ -523,7 +523,7 @@ mod tests {
     #[test]
     fn a_third_copy_of_a_double_sided_face_is_a_duplicate() {
         let (p, f) = tetrahedron();
-        // Face 0, its back (front layer of nothing else), then face 0 again and its back again.
+        // Face 0, its back, then both again: a repeat of either side is a duplicate of it.
         let faces = vec![f[0], reversed(&f[..1])[0], f[0], reversed(&f[..1])[0]];
         let mesh = Mesh::from_triangles(p, faces, "t");
         let (s, r) = clean(&mesh, &CleanConfig::default()).unwrap();

@@ -177,7 +177,7 @@ struct Attempt {
     /// chart's 3D area, so it compares with surface areas).
     rect_area: f64,
     /// The refinement set up for the chart (LSCM maps), for the finishing iterations.
-    refiner: Option<Arc<refine::Refiner>>,
+    refiner: Option<Arc<Refiner>>,
 }
 
 /// Maps a chart with `method`; a valid LSCM map is also scaled and refined for
