@@ -1023,8 +1023,10 @@ pub fn split_faces(geom: &FaceGeom, twin: &[u32], charts: &mut Charts, faces: &[
     let (d0, _) = dijkstra(&[0]);
     let a = far(&d0);
     let (d1, _) = dijkstra(&[a]);
-    // The second seed must be another face, even where distances tie at zero; when `a` reaches
-    // no other face the set is disconnected and `a`'s part stays, alone.
+    // Callers split until charts are good enough, so both halves must be non-empty. The second
+    // seed is another face, even where distances tie at zero; when `a` reaches no other face the
+    // set is disconnected and `a`'s part stays, alone. The polish below keeps both: smoothing
+    // never moves a chart's last face, straightening never moves a chart's deepest band faces.
     let b = Some(far(&d1))
         .filter(|&b| b != a)
         .or_else(|| (0..faces.len() as u32).find(|&i| i != a && d1[i as usize].is_finite()));
@@ -1042,10 +1044,6 @@ pub fn split_faces(geom: &FaceGeom, twin: &[u32], charts: &mut Charts, faces: &[
             charts.face_chart[f as usize] = new_id;
         }
     }
-    let voronoi: Vec<u32> = faces
-        .iter()
-        .map(|&f| charts.face_chart[f as usize])
-        .collect();
     // The Voronoi border zig-zags across triangle rows; straighten it.
     smooth_borders(geom, twin, &mut charts.face_chart, -1.0, faces);
     border::straighten_borders(
@@ -1056,17 +1054,6 @@ pub fn split_faces(geom: &FaceGeom, twin: &[u32], charts: &mut Charts, faces: &[
         faces,
         Some((own.min(new_id), own.max(new_id))),
     );
-    // Callers split until charts are good enough, so a split must leave both halves
-    // non-empty: if straightening moved a whole half across, the Voronoi halves stand.
-    let kept = faces
-        .iter()
-        .filter(|&&f| charts.face_chart[f as usize] == own)
-        .count();
-    if kept == 0 || kept == faces.len() {
-        for (&f, &c) in faces.iter().zip(&voronoi) {
-            charts.face_chart[f as usize] = c;
-        }
-    }
     new_id
 }
 
