@@ -199,7 +199,7 @@ fn attempt(
     let mut refiner = None;
     let (stretch, conformal) = if check.is_valid() {
         if method == Method::Lscm {
-            refiner = Refiner::new(&pos, &chart.faces).map(Arc::new);
+            refiner = refiner_for(&pos, chart, cfg).map(Arc::new);
             uv = finish(
                 surface,
                 chart,
@@ -228,9 +228,17 @@ fn attempt(
     })
 }
 
-/// Scales a valid map to the 3D area, then (when enabled) minimises the distortion energy from
-/// there, with `refiner` when the chart has one set up; a refined map that is not valid is
-/// dropped in favour of the one it started from.
+/// The chart's refinement problem, when refinement is on and the chart has one to solve.
+fn refiner_for(pos: &[[f64; 3]], ch: &ChartMesh, cfg: &ParamConfig) -> Option<Refiner> {
+    if cfg.refine_iterations == 0 || ch.faces.len() < 2 {
+        return None;
+    }
+    Refiner::new(pos, &ch.faces)
+}
+
+/// Scales a valid map to the 3D area, then minimises the distortion energy from there with
+/// `refiner` (the chart's, from [`refiner_for`]; none: no refinement); a refined map that is
+/// not valid is dropped in favour of the one it started from.
 fn finish(
     surface: &Surface,
     ch: &ChartMesh,
@@ -240,19 +248,8 @@ fn finish(
     refiner: Option<&Refiner>,
 ) -> Vec<[f64; 2]> {
     normalise(surface, ch, &mut start);
-    if iterations == 0 || ch.faces.len() < 2 {
+    let Some(refiner) = refiner.filter(|_| iterations > 0) else {
         return start;
-    }
-    let own;
-    let refiner = match refiner {
-        Some(r) => r,
-        None => match Refiner::new(&chart_positions(surface, ch), &ch.faces) {
-            Some(r) => {
-                own = r;
-                &own
-            }
-            None => return start,
-        },
     };
     let Some(mut r) = refiner.run(&start, cfg.angle_area_weight, iterations) else {
         return start;
@@ -394,7 +391,17 @@ pub fn flatten(
                     let rest = cfg.refine_iterations.saturating_sub(DECIDE_ITERATIONS);
                     finish(surface, ch, uv, cfg, rest, refiner.as_deref())
                 }
-                Method::MeanValue => finish(surface, ch, uv, cfg, cfg.refine_iterations, None),
+                Method::MeanValue => {
+                    let refiner = refiner_for(&chart_positions(surface, ch), ch, cfg);
+                    finish(
+                        surface,
+                        ch,
+                        uv,
+                        cfg,
+                        cfg.refine_iterations,
+                        refiner.as_ref(),
+                    )
+                }
             })
             .collect();
         let added = c.charts.len().saturating_sub(initial_count);
