@@ -5,6 +5,7 @@ use std::path::{Path, PathBuf};
 
 use crate::common::*;
 use unfold::cut::{self, Cut};
+use unfold::geom::{dot, norm};
 use unfold::mesh::Asset;
 use unfold::mesh::clean::Surface;
 use unfold::mesh::topology::{NONE, Topology};
@@ -157,27 +158,20 @@ fn wide_normal_cones_still_end_in_charts_that_do_not_fold_over() {
             .expect("segmentation with a wide normal cone did not finish");
         let label = format!("{name} at {angle}°");
         assert_all_disks(&label, &s, &c);
-        let mut sum = vec![[0.0f64; 3]; charts.count as usize];
+        let mut members = vec![Vec::new(); charts.count as usize];
         for (f, &ch) in charts.face_chart.iter().enumerate() {
-            for (s, n) in sum[ch as usize].iter_mut().zip(geom.normal[f]) {
-                *s += n * geom.area[f];
-            }
+            members[ch as usize].push(f as u32);
         }
-        let mut size = vec![0usize; charts.count as usize];
-        charts
-            .face_chart
-            .iter()
-            .for_each(|&ch| size[ch as usize] += 1);
-        for (f, &ch) in charts.face_chart.iter().enumerate() {
-            let m = sum[ch as usize];
-            let l = (m[0] * m[0] + m[1] * m[1] + m[2] * m[2]).sqrt();
-            let n = geom.normal[f];
-            let cos = (n[0] * m[0] + n[1] * m[1] + n[2] * m[2]) / l;
-            assert!(
-                size[ch as usize] == 1 || cos > 0.08,
-                "{label}: face {f} is {:.1}° off chart {ch}'s normal",
-                cos.acos().to_degrees()
-            );
+        for (ch, faces) in members.iter().enumerate().filter(|(_, m)| m.len() > 1) {
+            let mean = geom.normal_sum(faces);
+            for &f in faces {
+                let cos = dot(geom.normal[f as usize], mean) / norm(mean);
+                assert!(
+                    cos > 0.08,
+                    "{label}: face {f} is {:.1}° off chart {ch}'s normal",
+                    cos.acos().to_degrees()
+                );
+            }
         }
     }
 }
