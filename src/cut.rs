@@ -106,7 +106,7 @@ pub fn cut_cached(
         .enumerate()
         .map(|(c, faces)| match cache.0.get(faces) {
             Some(hit) => Ok(hit.clone()),
-            None => cut_chart(surface, topo, charts, c as u32, faces),
+            None => cut_chart(surface, topo, c as u32, faces, &[]),
         })
         .collect();
     let mut out = Vec::with_capacity(members.len());
@@ -195,13 +195,41 @@ impl Local<'_> {
     }
 }
 
-/// Cuts one chart; returns its mesh and its interior cut edges (surface half-edges).
+/// `mesh` (a chart cut to a disk) cut again along `slit`, a path of its interior half-edges
+/// (local ids: face `h / 3`, corner `h % 3`) from an inner vertex to its boundary, which
+/// leaves it a disk whose boundary now runs up the slit and back. Returns the new mesh and
+/// the slit as surface half-edges (the smaller of each twin pair), new seams.
+pub fn slit(
+    surface: &Surface,
+    topo: &Topology,
+    chart: u32,
+    mesh: &ChartMesh,
+    slit: &[u32],
+) -> Result<(ChartMesh, Vec<u32>), CutError> {
+    let local = Topology::build(&mesh.faces, mesh.vertex_surface.len())
+        .map_err(|source| CutError::Topology { chart, source })?;
+    let mut pre: Vec<u32> = (0..local.twin.len() as u32)
+        .filter(|&h| local.twin[h as usize] == NONE)
+        .collect();
+    pre.extend_from_slice(slit);
+    let (cut_mesh, _) = cut_chart(surface, topo, chart, &mesh.face_surface, &pre)?;
+    let seams = slit
+        .iter()
+        .map(|&h| mesh.face_surface[(h / 3) as usize] * 3 + h % 3)
+        .map(|h| h.min(topo.twin[h as usize]))
+        .collect();
+    Ok((cut_mesh, seams))
+}
+
+/// Cuts one chart; returns its mesh and its interior cut edges (surface half-edges). `pre`
+/// are local half-edges cut from the start (an earlier cut, a slit): chart borders among
+/// them are ignored.
 fn cut_chart(
     surface: &Surface,
     topo: &Topology,
-    charts: &Charts,
     chart: u32,
     faces: &[u32],
+    pre: &[u32],
 ) -> Result<(ChartMesh, Vec<u32>), CutError> {
     let local_of: crate::hash::FastMap<u32, u32> = faces
         .iter()
@@ -211,10 +239,10 @@ fn cut_chart(
     let twin: Vec<u32> = (0..faces.len() * 3)
         .map(|h| {
             let t = topo.twin[faces[h / 3] as usize * 3 + h % 3];
-            if t == NONE || charts.face_chart[(t / 3) as usize] != chart {
-                return NONE;
+            match local_of.get(&(t / 3)) {
+                Some(&g) if t != NONE => g * 3 + t % 3,
+                _ => NONE,
             }
-            local_of[&(t / 3)] * 3 + t % 3
         })
         .collect();
     let local = Local {
@@ -223,6 +251,13 @@ fn cut_chart(
         twin,
     };
     let mut cut = vec![false; faces.len() * 3];
+    for &h in pre {
+        let t = local.twin[h as usize];
+        if t != NONE {
+            cut[h as usize] = true;
+            cut[t as usize] = true;
+        }
+    }
     // Three rounds suffice (pinch split, then the cut graph, then a closed chart's path); more
     // means something is wrong, and the error says so.
     for _round in 0..4 {
