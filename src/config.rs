@@ -119,6 +119,12 @@ impl Config {
                 return Err(invalid(key, "must be between 0 and 1"));
             }
         }
+        if self.param.slit_conformal.is_nan() {
+            return Err(invalid(
+                "param.slit_conformal",
+                "must be a number (negative turns slits off)",
+            ));
+        }
         let e = self.param.angle_area_weight;
         if !(0.0..=1.0).contains(&e) {
             return Err(invalid(

@@ -49,7 +49,8 @@ pub struct Distortion {
     pub seed_linf_angle: Option<f64>,
 }
 
-fn corner_angles3(t: &[[f64; 3]; 3]) -> [f64; 3] {
+/// A 3D triangle's corner angles (atan2 of sine and cosine: accurate near 0 and π).
+pub(crate) fn corner_angles3(t: &[[f64; 3]; 3]) -> [f64; 3] {
     [0, 1, 2].map(|i| {
         let u = sub(t[(i + 1) % 3], t[i]);
         let v = sub(t[(i + 2) % 3], t[i]);

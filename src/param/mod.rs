@@ -16,6 +16,7 @@
 pub mod convex;
 pub mod lscm;
 pub mod refine;
+mod slit;
 
 use std::sync::Arc;
 
@@ -62,6 +63,10 @@ pub struct ParamConfig {
     pub angle_area_weight: f64,
     /// L-BFGS iterations of the distortion-energy refinement per chart; 0 keeps the LSCM map.
     pub refine_iterations: u32,
+    /// A chart whose LSCM map bends angles by more than this (area-weighted mean σ1/σ2,
+    /// minus 1) is cut from its boundary towards its sharpest cone points while each cut
+    /// lowers that clearly: less angle distortion for no extra chart. Negative turns it off.
+    pub slit_conformal: f64,
 }
 
 impl Default for ParamConfig {
@@ -73,6 +78,7 @@ impl Default for ParamConfig {
             sprawl_share: 0.02,
             angle_area_weight: 0.98,
             refine_iterations: 20,
+            slit_conformal: 0.005,
         }
     }
 }
@@ -173,11 +179,47 @@ struct Attempt {
     stretch: f64,
     /// Area-weighted mean σ1/σ2 of the finished map.
     conformal: f64,
+    /// The same of the first, unrefined map.
+    first_conformal: f64,
     /// Area of the finished map's minimum bounding rectangle (the map is scaled to the
     /// chart's 3D area, so it compares with surface areas).
     rect_area: f64,
     /// The refinement set up for the chart (LSCM maps), for the finishing iterations.
     refiner: Option<Arc<Refiner>>,
+}
+
+/// A chart's first map (LSCM, or the fallback), unrefined, with its angle distortion: what
+/// slits and merges are judged by, as it costs one solve where a whole [`Attempt`] also sets
+/// up and runs the refinement.
+struct FirstMap {
+    pos: Vec<[f64; 3]>,
+    uv: Vec<[f64; 2]>,
+    check: ChartCheck,
+    /// Area-weighted mean σ1/σ2 (infinite when the map is invalid).
+    conformal: f64,
+}
+
+fn first_map(surface: &Surface, chart: &ChartMesh, method: Method) -> Option<FirstMap> {
+    let pos = chart_positions(surface, chart);
+    let uv = match method {
+        Method::Lscm => lscm::lscm(&pos, &chart.faces, &chart.boundary),
+        Method::MeanValue => convex::mean_value(&pos, &chart.faces, &chart.boundary),
+    }
+    .ok()?;
+    let check = validate::check_chart(&chart.faces, &uv, &chart.boundary);
+    let conformal = if check.is_valid() {
+        chart_distortion(surface, chart, &uv)
+            .conformal_mean
+            .unwrap_or(f64::INFINITY)
+    } else {
+        f64::INFINITY
+    };
+    Some(FirstMap {
+        pos,
+        uv,
+        check,
+        conformal,
+    })
 }
 
 /// Maps a chart with `method`; a valid LSCM map is also scaled and refined for
@@ -188,13 +230,29 @@ fn attempt(
     method: Method,
     cfg: &ParamConfig,
 ) -> Option<Attempt> {
-    let pos = chart_positions(surface, chart);
-    let mut uv = match method {
-        Method::Lscm => lscm::lscm(&pos, &chart.faces, &chart.boundary),
-        Method::MeanValue => convex::mean_value(&pos, &chart.faces, &chart.boundary),
-    }
-    .ok()?;
-    let check = validate::check_chart(&chart.faces, &uv, &chart.boundary);
+    Some(refined(
+        surface,
+        chart,
+        method,
+        first_map(surface, chart, method)?,
+        cfg,
+    ))
+}
+
+/// [`attempt`] from the chart's first map.
+fn refined(
+    surface: &Surface,
+    chart: &ChartMesh,
+    method: Method,
+    first: FirstMap,
+    cfg: &ParamConfig,
+) -> Attempt {
+    let FirstMap {
+        pos,
+        mut uv,
+        check,
+        conformal: first_conformal,
+    } = first;
     let mut rect_area = 0.0;
     let mut refiner = None;
     let (stretch, conformal) = if check.is_valid() {
@@ -218,14 +276,15 @@ fn attempt(
     } else {
         (f64::INFINITY, f64::INFINITY)
     };
-    Some(Attempt {
+    Attempt {
         uv,
         check,
         stretch,
         conformal,
+        first_conformal,
         rect_area,
         refiner,
-    })
+    }
 }
 
 /// The chart's refinement problem, when refinement is on and the chart has one to solve.
@@ -286,6 +345,11 @@ pub fn flatten(
         crate::hash::FastMap::default();
     let mut cut_cache = cut::CutCache::default();
     let total_area: f64 = geom.area.iter().sum();
+    let needs_split = |a: &Attempt, area: f64| {
+        a.stretch > limit
+            || a.conformal > conformal_limit
+            || (a.rect_area > cfg.sprawl_share * total_area && area < cfg.sprawl_fill * a.rect_area)
+    };
     loop {
         let c = cut::cut_cached(surface, topo, &labels, &mut cut_cache)?;
         labels = cut::connected_charts(&topo.twin, &labels);
@@ -315,12 +379,7 @@ pub fn flatten(
                     .map(|&f| geom.area[f as usize])
                     .sum()
             };
-            let stretched = r.as_ref().is_some_and(|a| {
-                a.stretch > limit
-                    || a.conformal > conformal_limit
-                    || (a.rect_area > cfg.sprawl_share * total_area
-                        && area() < cfg.sprawl_fill * a.rect_area)
-            });
+            let stretched = r.as_ref().is_some_and(|a| needs_split(a, area()));
             if r.is_some() && !stretched {
                 continue;
             }
@@ -364,6 +423,38 @@ pub fn flatten(
                 }
             })
             .collect();
+        // Charts that keep their LSCM map and bend its angles are slit where that helps.
+        let (mut c, mut results) = (c, results);
+        if cfg.slit_conformal >= 0.0 {
+            let slits: Vec<Option<(ChartMesh, Attempt, Vec<u32>)>> = c
+                .charts
+                .par_iter()
+                .zip(&results)
+                .enumerate()
+                .map(|(ci, (ch, r))| {
+                    let area: f64 = ch.face_surface.iter().map(|&f| geom.area[f as usize]).sum();
+                    let fits = |b: &Attempt| !needs_split(b, area);
+                    slit::slit_chart(
+                        surface,
+                        topo,
+                        ci as u32,
+                        ch,
+                        r.as_ref()?.first_conformal,
+                        cfg,
+                        &fits,
+                    )
+                })
+                .collect();
+            for (ci, s) in slits.into_iter().enumerate() {
+                if let Some((ch, a, seams)) = s {
+                    c.interior_cuts += seams.len();
+                    c.seams.extend(seams);
+                    c.charts[ci] = ch;
+                    results[ci] = Some(a);
+                }
+            }
+            c.seams.sort_unstable();
+        }
         for (ci, (r, fb)) in results.into_iter().zip(fallbacks).enumerate() {
             let (a, m) = match (r, fb) {
                 (Some(a), _) => (a, Method::Lscm),

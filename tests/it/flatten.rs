@@ -524,3 +524,69 @@ fn a_sprawling_ring_is_split_so_the_atlas_fills_better() {
         whole.utilization
     );
 }
+
+#[test]
+fn a_cone_point_is_slit_open_and_the_cone_then_unrolls_isometrically() {
+    // A shallow right cone: 12 rulings, 5 rings. Its trapezoids are planar, so all of its
+    // curvature sits at the apex (an angle deficit of about 0.3 rad) and no flat map can keep
+    // the apex inside the chart without bending the angles around it. Cut from the rim to
+    // the apex along a ruling, it unrolls exactly.
+    let (n, rings, h) = (12u32, 5u32, 0.35);
+    let mut pos = vec![[0.0, 0.0, h]];
+    for k in 1..=rings {
+        let r = k as f64 / rings as f64;
+        for i in 0..n {
+            let a = i as f64 / n as f64 * std::f64::consts::TAU;
+            pos.push([r * a.cos(), r * a.sin(), h * (1.0 - r)]);
+        }
+    }
+    let at = |k: u32, i: u32| if k == 0 { 0 } else { 1 + (k - 1) * n + i % n };
+    let mut faces = Vec::new();
+    for i in 0..n {
+        faces.push([0, at(1, i), at(1, i + 1)]);
+        for k in 1..rings {
+            faces.push([at(k, i), at(k + 1, i), at(k + 1, i + 1)]);
+            faces.push([at(k, i), at(k + 1, i + 1), at(k, i + 1)]);
+        }
+    }
+    let asset = unfold::mesh::Asset {
+        path: "cone.obj".into(),
+        mesh: unfold::mesh::Mesh::from_triangles(pos, faces, ""),
+        origin: unfold::mesh::Origin::Obj(Default::default()),
+    };
+    let (s, _, t) = clean_and_build(&asset);
+    let one = unfold::segment::Charts {
+        face_chart: vec![0; s.faces.len()],
+        count: 1,
+    };
+    // Splits off, so the chart stays whole and only a slit can help it.
+    let cfg = |slit_conformal| param::ParamConfig {
+        max_chart_stretch: 0.0,
+        sprawl_fill: 0.0,
+        slit_conformal,
+        ..Default::default()
+    };
+    let seg = SegmentConfig::default();
+    let run = |slit| {
+        let f = param::flatten(&asset.mesh, &s, &t, &one, &seg, &cfg(slit)).unwrap();
+        assert_eq!(f.cut.charts.len(), 1);
+        assert!(f.checks[0].is_valid());
+        let ch = &f.cut.charts[0];
+        let d = param::chart_distortion(&s, ch, &f.uv[0]);
+        (f.cut.interior_cuts, ch.clone(), d.conformal_mean.unwrap())
+    };
+    let (cuts_off, _, bent) = run(-1.0);
+    assert_eq!(cuts_off, 0);
+    assert!(bent > 1.005, "the apex no longer bends the map: {bent}");
+    let (cuts, ch, straight) = run(0.005);
+    assert!(straight < 1.0 + 1e-6, "slit cone: conformal {straight}");
+    assert!((1..=5).contains(&cuts), "{cuts} slit edges");
+    // The apex is on the boundary now, and the chart is still one disk.
+    assert!(
+        ch.boundary
+            .iter()
+            .any(|&v| ch.vertex_surface[v as usize] == 0)
+    );
+    let topo = Topology::build(&ch.faces, ch.vertex_surface.len()).unwrap();
+    assert!(topo.components.len() == 1 && topo.components[0].is_disk());
+}

@@ -1,0 +1,147 @@
+//! Slits: cuts from a chart's boundary to the inner vertices where its curvature sits.
+//!
+//! A flat map must give every inner vertex 2π of angle. A vertex whose triangles hold less
+//! (a cone point: a box corner, the tip of a fillet blend, a pole) forces the angles of the
+//! triangles around it open, and that bend spreads over the chart as angle distortion; on the
+//! boundary the same vertex costs nothing, as the map is free to leave a notch there. So a
+//! chart whose map bends angles is cut from the boundary to its sharpest cone point, the
+//! cheapest way there, and flattened again; the slit is kept when the chart's distortion
+//! drops clearly, and the next cone point is tried. Unlike a split this adds no chart.
+
+use std::collections::BinaryHeap;
+
+use super::{Attempt, Method, ParamConfig, chart_positions, first_map, refined};
+use crate::cut::{self, ChartMesh};
+use crate::geom::{MinDist, norm, sub};
+use crate::mesh::clean::Surface;
+use crate::mesh::topology::{NONE, Topology};
+
+/// Slits tried per chart, at most.
+const MAX_SLITS: usize = 8;
+
+/// A slit is kept when it leaves at most this share of the chart's angle distortion
+/// (area-weighted σ1/σ2 − 1).
+const KEEP_SHARE: f64 = 0.85;
+
+/// The angle deficit (2π minus the 3D angle sum) below which a vertex is not worth a slit:
+/// about 3°, a vertex that bends its ring's angles by less than 1%.
+const MIN_DEFICIT: f64 = 0.05;
+
+/// The chart `ch`, whose first (LSCM) map bends angles by `conformal` (area-weighted mean
+/// σ1/σ2), slit while each slit leaves at most [`KEEP_SHARE`] of that distortion (see the
+/// module docs). Returns the slit chart, its refined map and the slits' seam edges (surface
+/// half-edges); `None` when no slit helped or the slit chart's refined map fails `fits`, the
+/// split test.
+pub(super) fn slit_chart(
+    surface: &Surface,
+    topo: &Topology,
+    chart: u32,
+    ch: &ChartMesh,
+    mut conformal: f64,
+    cfg: &ParamConfig,
+    fits: &(dyn Fn(&Attempt) -> bool + Sync),
+) -> Option<(ChartMesh, Attempt, Vec<u32>)> {
+    let mut seams = Vec::new();
+    let mut tried = vec![false; surface.positions.len()];
+    // Slits are judged on first maps (one solve each); the chart is refined once, at the end.
+    let mut best: Option<(ChartMesh, super::FirstMap)> = None;
+    for _ in 0..MAX_SLITS {
+        if conformal - 1.0 <= cfg.slit_conformal {
+            break;
+        }
+        let cur = best.as_ref().map_or(ch, |(c, _)| c);
+        let Some(path) = cheapest_slit(surface, cur, &mut tried) else {
+            break;
+        };
+        let Ok((slit_ch, slit_seams)) = cut::slit(surface, topo, chart, cur, &path) else {
+            break;
+        };
+        let Some(first) = first_map(surface, &slit_ch, Method::Lscm) else {
+            break;
+        };
+        if first.conformal - 1.0 > KEEP_SHARE * (conformal - 1.0) {
+            break;
+        }
+        conformal = first.conformal;
+        seams.extend(slit_seams);
+        best = Some((slit_ch, first));
+    }
+    let (slit_ch, first) = best?;
+    let a = refined(surface, &slit_ch, Method::Lscm, first, cfg);
+    (a.check.is_valid() && fits(&a)).then_some((slit_ch, a, seams))
+}
+
+/// The path of interior half-edges (local ids) from the inner vertex with the largest angle
+/// deficit not yet `tried` (surface ids) to the nearest boundary vertex, by edge length.
+fn cheapest_slit(surface: &Surface, ch: &ChartMesh, tried: &mut [bool]) -> Option<Vec<u32>> {
+    let pos = chart_positions(surface, ch);
+    let nv = pos.len();
+    let mut on_boundary = vec![false; nv];
+    for &v in &ch.boundary {
+        on_boundary[v as usize] = true;
+    }
+    let mut angle = vec![0.0f64; nv];
+    for f in &ch.faces {
+        let corners = crate::metrics::corner_angles3(&f.map(|v| pos[v as usize]));
+        for (&v, a) in f.iter().zip(corners) {
+            angle[v as usize] += a;
+        }
+    }
+    let tip = (0..nv)
+        .filter(|&v| !on_boundary[v] && !tried[ch.vertex_surface[v] as usize])
+        .map(|v| (std::f64::consts::TAU - angle[v], v))
+        .filter(|&(d, _)| d > MIN_DEFICIT)
+        .max_by(|x, y| x.0.total_cmp(&y.0).then(y.1.cmp(&x.1)))?
+        .1;
+    tried[ch.vertex_surface[tip] as usize] = true;
+    // Outgoing half-edges per vertex (CSR), then Dijkstra from the tip to the boundary.
+    let mut start = vec![0u32; nv + 1];
+    for f in &ch.faces {
+        for &v in f {
+            start[v as usize + 1] += 1;
+        }
+    }
+    for v in 0..nv {
+        start[v + 1] += start[v];
+    }
+    let mut out = vec![0u32; ch.faces.len() * 3];
+    let mut fill = start.clone();
+    for (fi, f) in ch.faces.iter().enumerate() {
+        for (k, &v) in f.iter().enumerate() {
+            out[fill[v as usize] as usize] = (fi * 3 + k) as u32;
+            fill[v as usize] += 1;
+        }
+    }
+    let to = |h: u32| ch.faces[(h / 3) as usize][((h % 3 + 1) % 3) as usize];
+    let mut dist = vec![f64::INFINITY; nv];
+    let mut via = vec![NONE; nv];
+    let mut heap = BinaryHeap::new();
+    dist[tip] = 0.0;
+    heap.push(MinDist(0.0, tip as u32));
+    while let Some(MinDist(d, v)) = heap.pop() {
+        let v = v as usize;
+        if d > dist[v] {
+            continue;
+        }
+        if on_boundary[v] {
+            let mut path = Vec::new();
+            let mut w = v;
+            while w != tip {
+                let h = via[w];
+                path.push(h);
+                w = ch.faces[(h / 3) as usize][(h % 3) as usize] as usize;
+            }
+            return Some(path);
+        }
+        for &h in &out[start[v] as usize..start[v + 1] as usize] {
+            let w = to(h) as usize;
+            let nd = d + norm(sub(pos[w], pos[v]));
+            if nd < dist[w] {
+                dist[w] = nd;
+                via[w] = h;
+                heap.push(MinDist(nd, w as u32));
+            }
+        }
+    }
+    None
+}
