@@ -176,8 +176,8 @@ pub fn in_shard(name: &str, k: u32, n: u32) -> bool {
 /// Raised whenever what an asset writes or reports changes within one crate version (a new
 /// output file, a different encoding, a new report field), so outputs recorded by an older
 /// build are not taken as up to date. 4: straightened chart borders and compacted glTF buffers.
-/// 5: double-sided copies get charts of their own.
-const OUTPUT_REVISION: u32 = 5;
+/// 5: double-sided copies get charts of their own. 6: charts slit open at cone points.
+const OUTPUT_REVISION: u32 = 6;
 
 /// The asset's content key: unfold's version, the run settings, the effective config, the
 /// input's bytes and those of the files a `.gltf` references. `None` if the input cannot be
