@@ -12,7 +12,7 @@ use std::collections::BinaryHeap;
 
 use super::{Attempt, Method, ParamConfig, chart_positions, first_map, refined};
 use crate::cut::{self, ChartMesh};
-use crate::geom::{MinDist, norm, sub};
+use crate::geom::{MinDist, cross, norm, sub};
 use crate::mesh::clean::Surface;
 use crate::mesh::topology::{NONE, Topology};
 
@@ -26,6 +26,13 @@ const KEEP_SHARE: f64 = 0.85;
 /// The angle deficit (2π minus the 3D angle sum) below which a vertex is not worth a slit:
 /// about 3°, a vertex that bends its ring's angles by less than 1%.
 const MIN_DEFICIT: f64 = 0.05;
+
+/// A vertex is tried only when its deficit times its triangles' area is at least this share
+/// of the chart's angle distortion times its area (Σ area·(σ1/σ2 − 1)). Measured over 255
+/// tries on seven corpus meshes: below 0.06 three in 56 helped, above 0.56 nearly all. It
+/// spares the bunny (a fine scan whose sharpest vertices are noise) most of its tries: its
+/// slit pass takes 30 ms instead of 122, with the same output.
+const MIN_GAIN: f64 = 0.1;
 
 /// The chart `ch`, whose first (LSCM) map bends angles by `conformal` (area-weighted mean
 /// σ1/σ2), slit while each slit leaves at most [`KEEP_SHARE`] of that distortion (see the
@@ -50,7 +57,7 @@ pub(super) fn slit_chart(
             break;
         }
         let cur = best.as_ref().map_or(ch, |(c, _)| c);
-        let Some(path) = cheapest_slit(surface, cur, &mut tried) else {
+        let Some(path) = cheapest_slit(surface, cur, conformal, &mut tried) else {
             break;
         };
         let Ok((slit_ch, slit_seams)) = cut::slit(surface, topo, chart, cur, &path) else {
@@ -73,26 +80,40 @@ pub(super) fn slit_chart(
 
 /// The path of interior half-edges (local ids) from the inner vertex with the largest angle
 /// deficit not yet `tried` (surface ids) to the nearest boundary vertex, by edge length.
-fn cheapest_slit(surface: &Surface, ch: &ChartMesh, tried: &mut [bool]) -> Option<Vec<u32>> {
+/// `None` when that vertex's deficit times the area of its triangles (what a slit there can
+/// relieve) is under [`MIN_GAIN`] of the chart's distortion, `conformal` over its area.
+fn cheapest_slit(
+    surface: &Surface,
+    ch: &ChartMesh,
+    conformal: f64,
+    tried: &mut [bool],
+) -> Option<Vec<u32>> {
     let pos = chart_positions(surface, ch);
     let nv = pos.len();
     let mut on_boundary = vec![false; nv];
     for &v in &ch.boundary {
         on_boundary[v as usize] = true;
     }
-    let mut angle = vec![0.0f64; nv];
+    // Angle sum and the area of the faces around each vertex.
+    let (mut angle, mut ring, mut total) = (vec![0.0f64; nv], vec![0.0f64; nv], 0.0);
     for f in &ch.faces {
-        let corners = crate::metrics::corner_angles3(&f.map(|v| pos[v as usize]));
-        for (&v, a) in f.iter().zip(corners) {
+        let p = f.map(|v| pos[v as usize]);
+        let area = 0.5 * norm(cross(sub(p[1], p[0]), sub(p[2], p[0])));
+        total += area;
+        for (&v, a) in f.iter().zip(crate::metrics::corner_angles3(&p)) {
             angle[v as usize] += a;
+            ring[v as usize] += area;
         }
     }
-    let tip = (0..nv)
+    let (score, tip) = (0..nv)
         .filter(|&v| !on_boundary[v] && !tried[ch.vertex_surface[v] as usize])
         .map(|v| (std::f64::consts::TAU - angle[v], v))
         .filter(|&(d, _)| d > MIN_DEFICIT)
-        .max_by(|x, y| x.0.total_cmp(&y.0).then(y.1.cmp(&x.1)))?
-        .1;
+        .max_by(|x, y| x.0.total_cmp(&y.0).then(y.1.cmp(&x.1)))
+        .map(|(d, v)| (d * ring[v], v))?;
+    if score < MIN_GAIN * (conformal - 1.0) * total {
+        return None;
+    }
     tried[ch.vertex_surface[tip] as usize] = true;
     // Outgoing half-edges per vertex (CSR), then Dijkstra from the tip to the boundary.
     let mut start = vec![0u32; nv + 1];
