@@ -17,11 +17,13 @@ use crate::mesh::clean::Surface;
 use crate::mesh::topology::{NONE, Topology};
 
 /// Slits tried per chart, at most.
-const MAX_SLITS: usize = 8;
+const MAX_SLITS: usize = 12;
 
 /// A slit is kept when it leaves at most this share of the chart's angle distortion
-/// (area-weighted σ1/σ2 − 1).
-const KEEP_SHARE: f64 = 0.85;
+/// (area-weighted σ1/σ2 − 1). Measured against 0.85 and 0.95: 0.93 lowers spot's conformal
+/// mean 1.0189 -> 1.0165 and suzanne's 1.0204 -> 1.0189 for the same utilization; at 0.95
+/// suzanne's utilization drops 1.3 points (notches the packer cannot fill).
+const KEEP_SHARE: f64 = 0.93;
 
 /// The angle deficit (2π minus the 3D angle sum) below which a vertex is not worth a slit:
 /// about 3°, a vertex that bends its ring's angles by less than 1%.
