@@ -68,10 +68,22 @@ fn corner_angles2(t: &[[f64; 2]; 3]) -> [f64; 3] {
     })
 }
 
-/// Measures the map from 3D triangles `xyz` to UV triangles `uv`, `chart` per face.
-pub fn distortion(xyz: &[[[f64; 3]; 3]], uv: &[[[f64; 2]; 3]], chart: &[u32]) -> Distortion {
+/// The faces a map can be measured on (area in 3D and in UV), with their Sander singular
+/// values (of UV → 3D), the flip and degeneracy counts, and per-face areas.
+struct Measured {
+    counts: Distortion,
+    /// Good faces.
+    idx: Vec<usize>,
+    /// Γ and γ per good face.
+    gam_big: Vec<f64>,
+    gam_small: Vec<f64>,
+    /// 3D and UV area per face.
+    a3: Vec<f64>,
+    auv: Vec<f64>,
+}
+
+fn measure(xyz: &[[[f64; 3]; 3]], uv: &[[[f64; 2]; 3]], chart: &[u32], nc: usize) -> Measured {
     let nf = xyz.len();
-    let nc = chart.iter().map(|&c| c as usize + 1).max().unwrap_or(0);
     let a3: Vec<f64> = xyz
         .iter()
         .map(|t| 0.5 * norm(cross(sub(t[1], t[0]), sub(t[2], t[0]))))
@@ -112,9 +124,6 @@ pub fn distortion(xyz: &[[[f64; 3]; 3]], uv: &[[[f64; 2]; 3]], chart: &[u32]) ->
         good[f] = !degen_uv && !degen_3d;
     }
     let idx: Vec<usize> = (0..nf).filter(|&f| good[f]).collect();
-    if idx.is_empty() {
-        return out;
-    }
     // Γ (largest singular value of UV → 3D) per good face.
     let mut gam_big = Vec::with_capacity(idx.len());
     let mut gam_small = Vec::with_capacity(idx.len());
@@ -135,6 +144,53 @@ pub fn distortion(xyz: &[[[f64; 3]; 3]], uv: &[[[f64; 2]; 3]], chart: &[u32]) ->
         let g = g2.sqrt();
         gam_big.push(g);
         gam_small.push((a3[f] / auv[f].abs()) / g);
+    }
+    Measured {
+        counts: out,
+        idx,
+        gam_big,
+        gam_small,
+        a3,
+        auv,
+    }
+}
+
+/// One chart's Sander L2 stretch and area-weighted mean σ1/σ2, exactly as [`distortion`]
+/// reports them for that chart alone, without the rest: what flattening decides by.
+pub fn stretch_and_conformal(
+    xyz: &[[[f64; 3]; 3]],
+    uv: &[[[f64; 2]; 3]],
+) -> (Option<f64>, Option<f64>) {
+    let m = measure(xyz, uv, &vec![0; xyz.len()], 1);
+    if m.idx.is_empty() {
+        return (None, None);
+    }
+    let w: Vec<f64> = m.idx.iter().map(|&f| m.a3[f]).collect();
+    let wsum: f64 = w.iter().sum();
+    let agsum: f64 = m.idx.iter().map(|&f| m.auv[f].abs()).sum();
+    let k = (agsum / wsum).sqrt();
+    let (mut l2, mut conf_mean) = (0.0, 0.0);
+    for ((&g, &s), &w) in m.gam_big.iter().zip(&m.gam_small).zip(&w) {
+        let l2t = ((g * g + s * s) / 2.0).sqrt() * k;
+        l2 += l2t * l2t * w;
+        conf_mean += g / s * w;
+    }
+    (Some((l2 / wsum).sqrt()), Some(conf_mean / wsum))
+}
+
+/// Measures the map from 3D triangles `xyz` to UV triangles `uv`, `chart` per face.
+pub fn distortion(xyz: &[[[f64; 3]; 3]], uv: &[[[f64; 2]; 3]], chart: &[u32]) -> Distortion {
+    let nc = chart.iter().map(|&c| c as usize + 1).max().unwrap_or(0);
+    let Measured {
+        counts: mut out,
+        idx,
+        gam_big,
+        gam_small,
+        a3,
+        auv,
+    } = measure(xyz, uv, chart, nc);
+    if idx.is_empty() {
+        return out;
     }
     let w: Vec<f64> = idx.iter().map(|&f| a3[f]).collect();
     let ag: Vec<f64> = idx.iter().map(|&f| auv[f].abs()).collect();
@@ -197,4 +253,39 @@ pub fn distortion(xyz: &[[[f64; 3]; 3]], uv: &[[[f64; 2]; 3]], chart: &[u32]) ->
     out.seed_l2_angle = Some(seed_b2.sqrt());
     out.seed_linf_angle = Some(seed_bmax);
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_decision_measures_are_the_reported_ones() {
+        // A bumpy 6×6 grid mapped to a sheared, unevenly scaled one, with one degenerate UV
+        // face: flattening's decisions and the report must read the same two numbers.
+        let mut xyz = Vec::new();
+        let mut uv = Vec::new();
+        let p = |i: usize, j: usize| {
+            let (x, y) = (i as f64, j as f64);
+            [x, y, 0.3 * (x * 1.7).sin() * (y * 0.9).cos()]
+        };
+        let q = |i: usize, j: usize| {
+            let (x, y) = (i as f64, j as f64);
+            [x * (1.0 + 0.05 * y) + 0.2 * y, y * (0.8 + 0.03 * x * x)]
+        };
+        for i in 0..6 {
+            for j in 0..6 {
+                xyz.push([p(i, j), p(i + 1, j), p(i + 1, j + 1)]);
+                uv.push([q(i, j), q(i + 1, j), q(i + 1, j + 1)]);
+                xyz.push([p(i, j), p(i + 1, j + 1), p(i, j + 1)]);
+                uv.push([q(i, j), q(i + 1, j + 1), q(i, j + 1)]);
+            }
+        }
+        uv[7] = [[2.0, 2.0]; 3];
+        let d = distortion(&xyz, &uv, &vec![0; xyz.len()]);
+        let (l2, conformal) = stretch_and_conformal(&xyz, &uv);
+        assert!(d.stretch_l2.unwrap() > 1.001 && d.conformal_mean.unwrap() > 1.001);
+        assert_eq!(l2, d.stretch_l2);
+        assert_eq!(conformal, d.conformal_mean);
+    }
 }

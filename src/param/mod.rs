@@ -85,9 +85,18 @@ impl Default for ParamConfig {
 
 /// Sander L2 stretch of one chart's map, the chart normalised to its own area.
 pub fn chart_stretch(surface: &Surface, chart: &ChartMesh, uv: &[[f64; 2]]) -> f64 {
-    chart_distortion(surface, chart, uv)
-        .stretch_l2
-        .unwrap_or(f64::INFINITY)
+    stretch_and_conformal(surface, chart, uv).0
+}
+
+/// One chart's Sander L2 stretch and area-weighted mean σ1/σ2 (infinite when no face can
+/// be measured): the two measures flattening decides by, without the others' cost.
+fn stretch_and_conformal(surface: &Surface, chart: &ChartMesh, uv: &[[f64; 2]]) -> (f64, f64) {
+    let (xyz, t) = chart_triangles(surface, chart, uv);
+    let (l2, conformal) = crate::metrics::stretch_and_conformal(&xyz, &t);
+    (
+        l2.unwrap_or(f64::INFINITY),
+        conformal.unwrap_or(f64::INFINITY),
+    )
 }
 
 /// Every distortion measure of one chart's map on its own.
@@ -96,6 +105,17 @@ pub fn chart_distortion(
     chart: &ChartMesh,
     uv: &[[f64; 2]],
 ) -> crate::metrics::Distortion {
+    let (xyz, t) = chart_triangles(surface, chart, uv);
+    crate::metrics::distortion(&xyz, &t, &vec![0; chart.faces.len()])
+}
+
+/// A chart's triangles in 3D and in UV, face by face.
+#[allow(clippy::type_complexity)]
+fn chart_triangles(
+    surface: &Surface,
+    chart: &ChartMesh,
+    uv: &[[f64; 2]],
+) -> (Vec<[[f64; 3]; 3]>, Vec<[[f64; 2]; 3]>) {
     let pos = chart_positions(surface, chart);
     let xyz: Vec<[[f64; 3]; 3]> = chart
         .faces
@@ -107,7 +127,7 @@ pub fn chart_distortion(
         .iter()
         .map(|f| f.map(|v| uv[v as usize]))
         .collect();
-    crate::metrics::distortion(&xyz, &t, &vec![0; chart.faces.len()])
+    (xyz, t)
 }
 
 /// Why a chart could not be flattened.
@@ -189,7 +209,7 @@ struct Attempt {
 }
 
 /// A chart's first map (LSCM, or the fallback), unrefined, with its angle distortion: what
-/// slits and merges are judged by, as it costs one solve where a whole [`Attempt`] also sets
+/// slits are judged by, as it costs one solve where a whole [`Attempt`] also sets
 /// up and runs the refinement.
 struct FirstMap {
     pos: Vec<[f64; 3]>,
@@ -208,9 +228,7 @@ fn first_map(surface: &Surface, chart: &ChartMesh, method: Method) -> Option<Fir
     .ok()?;
     let check = validate::check_chart(&chart.faces, &uv, &chart.boundary);
     let conformal = if check.is_valid() {
-        chart_distortion(surface, chart, &uv)
-            .conformal_mean
-            .unwrap_or(f64::INFINITY)
+        stretch_and_conformal(surface, chart, &uv).1
     } else {
         f64::INFINITY
     };
@@ -267,12 +285,8 @@ fn refined(
                 refiner.as_deref(),
             );
         }
-        let d = chart_distortion(surface, chart, &uv);
         rect_area = crate::pack::min_rect_area(&uv);
-        (
-            d.stretch_l2.unwrap_or(f64::INFINITY),
-            d.conformal_mean.unwrap_or(f64::INFINITY),
-        )
+        stretch_and_conformal(surface, chart, &uv)
     } else {
         (f64::INFINITY, f64::INFINITY)
     };
