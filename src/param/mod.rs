@@ -65,7 +65,9 @@ pub struct ParamConfig {
     pub refine_iterations: u32,
     /// A chart whose LSCM map bends angles by more than this (area-weighted mean σ1/σ2,
     /// minus 1) is cut from its boundary towards its sharpest cone points while each cut
-    /// lowers that clearly: less angle distortion for no extra chart. Negative turns it off.
+    /// lowers that clearly: less angle distortion for no extra chart. Charts stretched beyond
+    /// `max_chart_stretch` are slit before they are split, and stay whole when that is
+    /// enough (see `slit`). Negative turns both off.
     pub slit_conformal: f64,
 }
 
@@ -199,8 +201,8 @@ struct Attempt {
     stretch: f64,
     /// Area-weighted mean σ1/σ2 of the finished map.
     conformal: f64,
-    /// The same of the first, unrefined map.
-    first_conformal: f64,
+    /// Stretch and mean σ1/σ2 of the first, unrefined map.
+    first: (f64, f64),
     /// Area of the finished map's minimum bounding rectangle (the map is scaled to the
     /// chart's 3D area, so it compares with surface areas).
     rect_area: f64,
@@ -215,8 +217,8 @@ struct FirstMap {
     pos: Vec<[f64; 3]>,
     uv: Vec<[f64; 2]>,
     check: ChartCheck,
-    /// Area-weighted mean σ1/σ2 (infinite when the map is invalid).
-    conformal: f64,
+    /// Sander L2 stretch and area-weighted mean σ1/σ2 (infinite when the map is invalid).
+    distortion: (f64, f64),
 }
 
 fn first_map(surface: &Surface, chart: &ChartMesh, method: Method) -> Option<FirstMap> {
@@ -227,16 +229,16 @@ fn first_map(surface: &Surface, chart: &ChartMesh, method: Method) -> Option<Fir
     }
     .ok()?;
     let check = validate::check_chart(&chart.faces, &uv, &chart.boundary);
-    let conformal = if check.is_valid() {
-        stretch_and_conformal(surface, chart, &uv).1
+    let distortion = if check.is_valid() {
+        stretch_and_conformal(surface, chart, &uv)
     } else {
-        f64::INFINITY
+        (f64::INFINITY, f64::INFINITY)
     };
     Some(FirstMap {
         pos,
         uv,
         check,
-        conformal,
+        distortion,
     })
 }
 
@@ -269,7 +271,7 @@ fn refined(
         pos,
         mut uv,
         check,
-        conformal: first_conformal,
+        distortion: first,
     } = first;
     let mut rect_area = 0.0;
     let mut refiner = None;
@@ -295,7 +297,7 @@ fn refined(
         check,
         stretch,
         conformal,
-        first_conformal,
+        first,
         rect_area,
         refiner,
     }
@@ -359,11 +361,18 @@ pub fn flatten(
         crate::hash::FastMap::default();
     let mut cut_cache = cut::CutCache::default();
     let total_area: f64 = geom.area.iter().sum();
-    let needs_split = |a: &Attempt, area: f64| {
-        a.stretch > limit
-            || a.conformal > conformal_limit
-            || (a.rect_area > cfg.sprawl_share * total_area && area < cfg.sprawl_fill * a.rect_area)
+    let sprawls = |a: &Attempt, area: f64| {
+        a.rect_area > cfg.sprawl_share * total_area && area < cfg.sprawl_fill * a.rect_area
     };
+    let needs_split = |a: &Attempt, area: f64| {
+        a.stretch > limit || a.conformal > conformal_limit || sprawls(a, area)
+    };
+    let chart_area =
+        |ch: &ChartMesh| -> f64 { ch.face_surface.iter().map(|&f| geom.area[f as usize]).sum() };
+    // Slits tried on stretched charts, by their faces: `Some` where they brought the chart
+    // within the limits, so it is not split (see below).
+    let mut slit_cache: crate::hash::FastMap<Vec<u32>, Option<slit::Slit>> =
+        crate::hash::FastMap::default();
     loop {
         let c = cut::cut_cached(surface, topo, &labels, &mut cut_cache)?;
         labels = cut::connected_charts(&topo.twin, &labels);
@@ -382,19 +391,57 @@ pub fn flatten(
                 .entry(ch.face_surface.clone())
                 .or_insert_with(|| r.clone());
         }
+        // A valid map stretched beyond the limits by cone points inside the chart is slit
+        // open there instead of split, when that brings it within the limits and removes
+        // most of its angle distortion too: that costs a seam, not a chart.
+        if cfg.slit_conformal >= 0.0 {
+            let rescued: Vec<Option<Option<slit::Slit>>> = c
+                .charts
+                .par_iter()
+                .zip(&results)
+                .enumerate()
+                .map(|(ci, (ch, r))| {
+                    let a = r.as_ref()?;
+                    let area = chart_area(ch);
+                    if !needs_split(a, area)
+                        || sprawls(a, area)
+                        || slit_cache.contains_key(&ch.face_surface)
+                    {
+                        return None;
+                    }
+                    let fits = |b: &Attempt| {
+                        !needs_split(b, area)
+                            && b.conformal - 1.0 <= slit::RESCUE_SHARE * (a.conformal - 1.0)
+                    };
+                    Some(slit::slit_chart(
+                        surface,
+                        topo,
+                        ci as u32,
+                        ch,
+                        a.first,
+                        &slit::Goal::stretch(),
+                        cfg,
+                        &fits,
+                    ))
+                })
+                .collect();
+            for (ch, r) in c.charts.iter().zip(rescued) {
+                if let Some(r) = r {
+                    slit_cache.insert(ch.face_surface.clone(), r);
+                }
+            }
+        }
         let mut split_any = false;
         for (ci, r) in results.iter().enumerate() {
             // Valid and within the distortion limits: done. Valid but distorted: split while
             // the depth allows, else keep it (LSCM beats the fallback on distortion).
-            let area = || -> f64 {
-                c.charts[ci]
-                    .face_surface
-                    .iter()
-                    .map(|&f| geom.area[f as usize])
-                    .sum()
-            };
-            let stretched = r.as_ref().is_some_and(|a| needs_split(a, area()));
-            if r.is_some() && !stretched {
+            let stretched = r
+                .as_ref()
+                .is_some_and(|a| needs_split(a, chart_area(&c.charts[ci])));
+            let slit_open = slit_cache
+                .get(&c.charts[ci].face_surface)
+                .is_some_and(|s| s.is_some());
+            if r.is_some() && (!stretched || slit_open) {
                 continue;
             }
             let ch = &c.charts[ci];
@@ -440,31 +487,35 @@ pub fn flatten(
         // Charts that keep their LSCM map and bend its angles are slit where that helps.
         let (mut c, mut results) = (c, results);
         if cfg.slit_conformal >= 0.0 {
-            let slits: Vec<Option<(ChartMesh, Attempt, Vec<u32>)>> = c
+            let slits: Vec<Option<slit::Slit>> = c
                 .charts
                 .par_iter()
                 .zip(&results)
                 .enumerate()
                 .map(|(ci, (ch, r))| {
-                    let area: f64 = ch.face_surface.iter().map(|&f| geom.area[f as usize]).sum();
+                    if let Some(Some(rescued)) = slit_cache.get(&ch.face_surface) {
+                        return Some(rescued.clone());
+                    }
+                    let area = chart_area(ch);
                     let fits = |b: &Attempt| !needs_split(b, area);
                     slit::slit_chart(
                         surface,
                         topo,
                         ci as u32,
                         ch,
-                        r.as_ref()?.first_conformal,
+                        r.as_ref()?.first,
+                        &slit::Goal::angles(cfg.slit_conformal),
                         cfg,
                         &fits,
                     )
                 })
                 .collect();
             for (ci, s) in slits.into_iter().enumerate() {
-                if let Some((ch, a, seams)) = s {
-                    c.interior_cuts += seams.len();
-                    c.seams.extend(seams);
-                    c.charts[ci] = ch;
-                    results[ci] = Some(a);
+                if let Some(s) = s {
+                    c.interior_cuts += s.seams.len();
+                    c.seams.extend(s.seams);
+                    c.charts[ci] = s.chart;
+                    results[ci] = Some(s.map);
                 }
             }
             c.seams.sort_unstable();

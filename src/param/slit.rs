@@ -25,6 +25,13 @@ const MAX_SLITS: usize = 12;
 /// suzanne's utilization drops 1.3 points (notches the packer cannot fill).
 const KEEP_SHARE: f64 = 0.93;
 
+/// A chart stretched beyond the split limit is slit instead of split only when the slits also
+/// leave at most this share of its angle distortion: the sign that its distortion sat in cone
+/// points. Where it is spread over the chart, halving is the better repair: on cow, slitting
+/// its three stretched charts (angle distortion down by a sixth to a half) cost 3 points of
+/// utilization, while suzanne's nine small ones (down by 95-100 %) save nine charts.
+pub(super) const RESCUE_SHARE: f64 = 0.5;
+
 /// The angle deficit (2π minus the 3D angle sum) below which a vertex is not worth a slit:
 /// about 3°, a vertex that bends its ring's angles by less than 1%.
 const MIN_DEFICIT: f64 = 0.05;
@@ -36,30 +43,65 @@ const MIN_DEFICIT: f64 = 0.05;
 /// slit pass takes 30 ms instead of 122, with the same output.
 const MIN_GAIN: f64 = 0.1;
 
-/// The chart `ch`, whose first (LSCM) map bends angles by `conformal` (area-weighted mean
-/// σ1/σ2), slit while each slit leaves at most [`KEEP_SHARE`] of that distortion (see the
-/// module docs). Returns the slit chart, its refined map and the slits' seam edges (surface
-/// half-edges); `None` when no slit helped or the slit chart's refined map fails `fits`, the
-/// split test.
+/// A chart slit open, with its refined map and the slits as seam edges (surface half-edges).
+#[derive(Clone)]
+pub(super) struct Slit {
+    pub chart: ChartMesh,
+    pub map: Attempt,
+    pub seams: Vec<u32>,
+}
+
+/// What slits aim to lower, measured on first maps: `excess(stretch, conformal)`, slitting
+/// while it is above `above`.
+pub(super) struct Goal {
+    excess: fn(f64, f64) -> f64,
+    above: f64,
+}
+
+impl Goal {
+    /// Angle distortion (σ1/σ2 − 1) above `above`: the pass every kept LSCM chart gets.
+    pub fn angles(above: f64) -> Goal {
+        Goal {
+            excess: |_, conformal| conformal - 1.0,
+            above,
+        }
+    }
+
+    /// Stretch (Sander L2 − 1), as far as slits lower it: tried on a stretched chart before
+    /// it is split, as a cone point stretches an LSCM map's areas too.
+    pub fn stretch() -> Goal {
+        Goal {
+            excess: |stretch, _| stretch - 1.0,
+            above: 0.0,
+        }
+    }
+}
+
+/// The chart `ch`, whose first (LSCM) map has stretch and mean σ1/σ2 `first`, slit while each
+/// slit leaves at most [`KEEP_SHARE`] of the `goal`'s excess (see the module docs); `None`
+/// when no slit helped or the slit chart's refined map fails `fits`.
+#[allow(clippy::too_many_arguments)]
 pub(super) fn slit_chart(
     surface: &Surface,
     topo: &Topology,
     chart: u32,
     ch: &ChartMesh,
-    mut conformal: f64,
+    first: (f64, f64),
+    goal: &Goal,
     cfg: &ParamConfig,
     fits: &(dyn Fn(&Attempt) -> bool + Sync),
-) -> Option<(ChartMesh, Attempt, Vec<u32>)> {
+) -> Option<Slit> {
     let mut seams = Vec::new();
     let mut tried = vec![false; surface.positions.len()];
+    let mut excess = (goal.excess)(first.0, first.1);
     // Slits are judged on first maps (one solve each); the chart is refined once, at the end.
     let mut best: Option<(ChartMesh, super::FirstMap)> = None;
     for _ in 0..MAX_SLITS {
-        if conformal - 1.0 <= cfg.slit_conformal {
+        if excess <= goal.above {
             break;
         }
         let cur = best.as_ref().map_or(ch, |(c, _)| c);
-        let Some(path) = cheapest_slit(surface, cur, conformal, &mut tried) else {
+        let Some(path) = cheapest_slit(surface, cur, excess, &mut tried) else {
             break;
         };
         let Ok((slit_ch, slit_seams)) = cut::slit(surface, topo, chart, cur, &path) else {
@@ -68,26 +110,31 @@ pub(super) fn slit_chart(
         let Some(first) = first_map(surface, &slit_ch, Method::Lscm) else {
             break;
         };
-        if first.conformal - 1.0 > KEEP_SHARE * (conformal - 1.0) {
+        let e = (goal.excess)(first.distortion.0, first.distortion.1);
+        if e > KEEP_SHARE * excess {
             break;
         }
-        conformal = first.conformal;
+        excess = e;
         seams.extend(slit_seams);
         best = Some((slit_ch, first));
     }
     let (slit_ch, first) = best?;
     let a = refined(surface, &slit_ch, Method::Lscm, first, cfg);
-    (a.check.is_valid() && fits(&a)).then_some((slit_ch, a, seams))
+    (a.check.is_valid() && fits(&a)).then_some(Slit {
+        chart: slit_ch,
+        map: a,
+        seams,
+    })
 }
 
 /// The path of interior half-edges (local ids) from the inner vertex with the largest angle
 /// deficit not yet `tried` (surface ids) to the nearest boundary vertex, by edge length.
 /// `None` when that vertex's deficit times the area of its triangles (what a slit there can
-/// relieve) is under [`MIN_GAIN`] of the chart's distortion, `conformal` over its area.
+/// relieve) is under [`MIN_GAIN`] of the chart's distortion, `excess` over its area.
 fn cheapest_slit(
     surface: &Surface,
     ch: &ChartMesh,
-    conformal: f64,
+    excess: f64,
     tried: &mut [bool],
 ) -> Option<Vec<u32>> {
     let pos = chart_positions(surface, ch);
@@ -113,7 +160,7 @@ fn cheapest_slit(
         .filter(|&(d, _)| d > MIN_DEFICIT)
         .max_by(|x, y| x.0.total_cmp(&y.0).then(y.1.cmp(&x.1)))
         .map(|(d, v)| (d * ring[v], v))?;
-    if score < MIN_GAIN * (conformal - 1.0) * total {
+    if score < MIN_GAIN * excess * total {
         return None;
     }
     tried[ch.vertex_surface[tip] as usize] = true;

@@ -525,13 +525,18 @@ fn a_sprawling_ring_is_split_so_the_atlas_fills_better() {
     );
 }
 
-#[test]
-fn a_cone_point_is_slit_open_and_the_cone_then_unrolls_isometrically() {
-    // A shallow right cone: 12 rulings, 5 rings. Its trapezoids are planar, so all of its
-    // curvature sits at the apex (an angle deficit of about 0.3 rad) and no flat map can keep
-    // the apex inside the chart without bending the angles around it. Cut from the rim to
-    // the apex along a ruling, it unrolls exactly.
-    let (n, rings, h) = (12u32, 5u32, 0.35);
+/// A right cone of height `h` over the unit circle as one chart: `n` rulings, `rings` rings.
+/// Its trapezoids are planar, so all of its curvature sits at the apex (surface vertex 0).
+fn cone(
+    n: u32,
+    rings: u32,
+    h: f64,
+) -> (
+    unfold::mesh::Asset,
+    Surface,
+    Topology,
+    unfold::segment::Charts,
+) {
     let mut pos = vec![[0.0, 0.0, h]];
     for k in 1..=rings {
         let r = k as f64 / rings as f64;
@@ -559,6 +564,15 @@ fn a_cone_point_is_slit_open_and_the_cone_then_unrolls_isometrically() {
         face_chart: vec![0; s.faces.len()],
         count: 1,
     };
+    (asset, s, t, one)
+}
+
+#[test]
+fn a_cone_point_is_slit_open_and_the_cone_then_unrolls_isometrically() {
+    // A shallow cone (an apex deficit of about 0.3 rad): no flat map can keep the apex inside
+    // the chart without bending the angles around it. Cut from the rim to the apex along a
+    // ruling, it unrolls exactly.
+    let (asset, s, t, one) = cone(12, 5, 0.35);
     // Splits off, so the chart stays whole and only a slit can help it.
     let cfg = |slit_conformal| param::ParamConfig {
         max_chart_stretch: 0.0,
@@ -589,4 +603,32 @@ fn a_cone_point_is_slit_open_and_the_cone_then_unrolls_isometrically() {
     );
     let topo = Topology::build(&ch.faces, ch.vertex_surface.len()).unwrap();
     assert!(topo.components.len() == 1 && topo.components[0].is_disk());
+}
+
+#[test]
+fn a_chart_stretched_by_its_cone_point_is_slit_instead_of_split() {
+    // A steep cone (apex deficit about 1.8 rad) stretches its LSCM map far beyond the default
+    // limit. Split, it takes several charts; slit to the apex, it is one isometric chart.
+    let (asset, s, t, one) = cone(16, 6, 1.0);
+    let seg = SegmentConfig::default();
+    let charts = |slit_conformal| {
+        let cfg = param::ParamConfig {
+            slit_conformal,
+            ..Default::default()
+        };
+        let f = param::flatten(&asset.mesh, &s, &t, &one, &seg, &cfg).unwrap();
+        assert!(f.checks.iter().all(|c| c.is_valid()));
+        let worst = (0..f.cut.charts.len())
+            .map(|c| param::chart_stretch(&s, &f.cut.charts[c], &f.uv[c]))
+            .fold(1.0, f64::max);
+        (f.cut.charts.len(), f.added_charts, worst)
+    };
+    let (split, added, _) = charts(-1.0);
+    assert!(
+        split > 1 && added > 0,
+        "the cone no longer needs repair: {split} charts"
+    );
+    let (slit, added, worst) = charts(0.005);
+    assert_eq!((slit, added), (1, 0));
+    assert!(worst < 1.0 + 1e-6, "slit cone: stretch {worst}");
 }
