@@ -221,6 +221,51 @@ pub fn slit(
     Ok((cut_mesh, seams))
 }
 
+/// Twin per half-edge of the chart made of `faces` (local ids: face `h / 3` of `faces`,
+/// corner `h % 3`), `NONE` across the chart's border.
+fn local_twin(topo: &Topology, faces: &[u32]) -> Vec<u32> {
+    let local_of: crate::hash::FastMap<u32, u32> = faces
+        .iter()
+        .enumerate()
+        .map(|(i, &f)| (f, i as u32))
+        .collect();
+    (0..faces.len() * 3)
+        .map(|h| {
+            let t = topo.twin[faces[h / 3] as usize * 3 + h % 3];
+            match local_of.get(&(t / 3)) {
+                Some(&g) if t != NONE => g * 3 + t % 3,
+                _ => NONE,
+            }
+        })
+        .collect()
+}
+
+/// Where the chart made of `faces` pinches: of the surface vertices around which its faces
+/// form two or more fans (the chart touches itself there), the lowest, as two of its faces
+/// from different fans. A flat map is free to lay those fans over each other, and splitting
+/// the chart between the two faces puts the vertex on the new border.
+pub fn pinch(surface: &Surface, topo: &Topology, faces: &[u32]) -> Option<(u32, u32)> {
+    let twin = local_twin(topo, faces);
+    let mut fans = fan_classes(&twin);
+    let mut first: crate::hash::FastMap<u32, (u32, u32)> = crate::hash::FastMap::default();
+    let mut best: Option<(u32, u32, u32)> = None;
+    for h in 0..twin.len() as u32 {
+        let f = faces[(h / 3) as usize];
+        let v = surface.faces[f as usize][(h % 3) as usize];
+        let root = fans.find(h);
+        match first.get(&v) {
+            None => {
+                first.insert(v, (root, f));
+            }
+            Some(&(r0, f0)) if r0 != root && best.is_none_or(|b| v < b.0) => {
+                best = Some((v, f0, f));
+            }
+            Some(_) => {}
+        }
+    }
+    best.map(|(_, a, b)| (a, b))
+}
+
 /// Cuts one chart; returns its mesh and its interior cut edges (surface half-edges). `pre`
 /// are local half-edges cut from the start (an earlier cut, a slit): chart borders among
 /// them are ignored.
@@ -231,20 +276,7 @@ fn cut_chart(
     faces: &[u32],
     pre: &[u32],
 ) -> Result<(ChartMesh, Vec<u32>), CutError> {
-    let local_of: crate::hash::FastMap<u32, u32> = faces
-        .iter()
-        .enumerate()
-        .map(|(i, &f)| (f, i as u32))
-        .collect();
-    let twin: Vec<u32> = (0..faces.len() * 3)
-        .map(|h| {
-            let t = topo.twin[faces[h / 3] as usize * 3 + h % 3];
-            match local_of.get(&(t / 3)) {
-                Some(&g) if t != NONE => g * 3 + t % 3,
-                _ => NONE,
-            }
-        })
-        .collect();
+    let twin = local_twin(topo, faces);
     let local = Local {
         surface,
         faces,
@@ -482,6 +514,74 @@ mod tests {
         Charts {
             face_chart: vec![0; n],
             count: 1,
+        }
+    }
+
+    #[test]
+    fn a_chart_touching_itself_at_a_vertex_is_found_and_split_there() {
+        // A 4×4 grid of squares (two triangles each); the chart is all of it but the two cells
+        // that meet the centre vertex on one diagonal, so it goes round and touches itself
+        // there.
+        let n = 4u32;
+        let id = |i: u32, j: u32| j * (n + 1) + i;
+        let mut positions = Vec::new();
+        for j in 0..=n {
+            for i in 0..=n {
+                positions.push([i as f64, j as f64, 0.0]);
+            }
+        }
+        let mut faces = Vec::new();
+        let mut cell = Vec::new();
+        for j in 0..n {
+            for i in 0..n {
+                faces.push([id(i, j), id(i + 1, j), id(i + 1, j + 1)]);
+                faces.push([id(i, j), id(i + 1, j + 1), id(i, j + 1)]);
+                cell.extend([(i, j); 2]);
+            }
+        }
+        let m = crate::mesh::Mesh::from_triangles(positions, faces, "");
+        let (s, t) = surface_of(&m);
+        let all: Vec<u32> = (0..s.faces.len() as u32)
+            .filter(|&f| !matches!(cell[f as usize], (1, 2) | (2, 1)))
+            .collect();
+        let whole: Vec<u32> = (0..s.faces.len() as u32).collect();
+        assert_eq!(pinch(&s, &t, &whole), None);
+        let (a, b) = pinch(&s, &t, &all).expect("the centre vertex pinches");
+        let centre = s
+            .faces
+            .iter()
+            .flatten()
+            .copied()
+            .find(|&v| s.positions[v as usize] == [2.0, 2.0, 0.0])
+            .unwrap();
+        for f in [a, b] {
+            assert!(s.faces[f as usize].contains(&centre));
+        }
+        let cells = [cell[a as usize], cell[b as usize]];
+        assert!(
+            cells.contains(&(1, 1)) && cells.contains(&(2, 2)),
+            "{cells:?}"
+        );
+        // Split between them, the two fans end in different charts.
+        let mut charts = Charts {
+            face_chart: cell
+                .iter()
+                .map(|c| u32::from(matches!(c, (1, 2) | (2, 1))))
+                .collect(),
+            count: 2,
+        };
+        let geom =
+            crate::segment::FaceGeom::new(&m, &s, &t, &crate::segment::SegmentConfig::default());
+        crate::segment::split_faces_between(&geom, &t.twin, &mut charts, &all, (a, b));
+        assert_ne!(charts.face_chart[a as usize], charts.face_chart[b as usize]);
+        let halves = connected_charts(&t.twin, &charts);
+        for c in 0..halves.count {
+            let faces: Vec<u32> = all
+                .iter()
+                .copied()
+                .filter(|&f| halves.face_chart[f as usize] == c)
+                .collect();
+            assert_eq!(pinch(&s, &t, &faces), None, "half {c} still pinches");
         }
     }
 

@@ -458,7 +458,21 @@ pub fn flatten(
                 }
             }
             if can_split {
-                segment::split_faces(&geom, &topo.twin, &mut labels, &ch.face_surface);
+                // An invalid map whose chart pinches is split at the pinch, where its boundary
+                // touches itself; any other chart along a short cut.
+                match r
+                    .is_none()
+                    .then(|| cut::pinch(surface, topo, &ch.face_surface))
+                {
+                    Some(Some(seeds)) => segment::split_faces_between(
+                        &geom,
+                        &topo.twin,
+                        &mut labels,
+                        &ch.face_surface,
+                        seeds,
+                    ),
+                    _ => segment::split_faces(&geom, &topo.twin, &mut labels, &ch.face_surface),
+                };
                 for &f in &ch.face_surface {
                     depth[f as usize] = d + 1;
                 }

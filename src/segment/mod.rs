@@ -970,6 +970,29 @@ pub fn split_chart(
 
 /// Splits the chart made of `faces` in two (see [`split_chart`]); returns the new chart id.
 pub fn split_faces(geom: &FaceGeom, twin: &[u32], charts: &mut Charts, faces: &[u32]) -> u32 {
+    split_from(geom, twin, charts, faces, None)
+}
+
+/// [`split_faces`] with the halves grown from the surface faces `seeds` (both in `faces`,
+/// distinct) instead of the two farthest apart: two faces on either side of a vertex where
+/// the chart pinches, say, put that vertex on the new border.
+pub fn split_faces_between(
+    geom: &FaceGeom,
+    twin: &[u32],
+    charts: &mut Charts,
+    faces: &[u32],
+    seeds: (u32, u32),
+) -> u32 {
+    split_from(geom, twin, charts, faces, Some(seeds))
+}
+
+fn split_from(
+    geom: &FaceGeom,
+    twin: &[u32],
+    charts: &mut Charts,
+    faces: &[u32],
+    seeds: Option<(u32, u32)>,
+) -> u32 {
     let local: crate::hash::FastMap<u32, u32> = faces
         .iter()
         .enumerate()
@@ -1020,16 +1043,26 @@ pub fn split_faces(geom: &FaceGeom, twin: &[u32], charts: &mut Charts, faces: &[
             })
             .unwrap_or(0)
     };
-    let (d0, _) = dijkstra(&[0]);
-    let a = far(&d0);
-    let (d1, _) = dijkstra(&[a]);
-    // Callers split until charts are good enough, so both halves must be non-empty. The second
-    // seed is another face, even where distances tie at zero; when `a` reaches no other face the
-    // set is disconnected and `a`'s part stays, alone. The polish below keeps both: smoothing
-    // never moves a chart's last face, straightening never moves a chart's deepest band faces.
-    let b = Some(far(&d1))
-        .filter(|&b| b != a)
-        .or_else(|| (0..faces.len() as u32).find(|&i| i != a && d1[i as usize].is_finite()));
+    let given = seeds
+        .and_then(|(a, b)| Some((*local.get(&a)?, *local.get(&b)?)))
+        .filter(|(a, b)| a != b);
+    let (a, b) = match given {
+        Some((a, b)) => (a, Some(b)),
+        None => {
+            let (d0, _) = dijkstra(&[0]);
+            let a = far(&d0);
+            let (d1, _) = dijkstra(&[a]);
+            // Callers split until charts are good enough, so both halves must be non-empty. The
+            // second seed is another face, even where distances tie at zero; when `a` reaches
+            // no other face the set is disconnected and `a`'s part stays, alone. The polish
+            // below keeps both: smoothing never moves a chart's last face, straightening never
+            // moves a chart's deepest band faces.
+            let b = Some(far(&d1)).filter(|&b| b != a).or_else(|| {
+                (0..faces.len() as u32).find(|&i| i != a && d1[i as usize].is_finite())
+            });
+            (a, b)
+        }
+    };
     let (_, owner) = match b {
         Some(b) => dijkstra(&[a, b]),
         None => dijkstra(&[a]),
