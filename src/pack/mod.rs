@@ -15,6 +15,7 @@ pub(crate) mod raster;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+use crate::hash::FastMap;
 use place::Page;
 use raster::{GROW, Runs};
 
@@ -255,13 +256,19 @@ struct Spot {
 /// The best place on `page` over a chart's orientations (searched in parallel): lowest top
 /// edge, then leftmost, then the first turn. The searches share the best top found so far,
 /// so none scans the page above a place another has found (on a crowded page, most of it).
-fn best_spot(page: &Page, turns: &[Oriented], step: i32) -> Option<(i32, i32, usize)> {
+fn best_spot(
+    page: &Page,
+    turns: &[Oriented],
+    step: i32,
+    tried: &FastMap<&Runs, (i32, i32)>,
+) -> Option<(i32, i32, usize)> {
     let top = std::sync::atomic::AtomicI32::new(i32::MAX);
     turns
         .par_iter()
         .enumerate()
         .filter_map(|(k, o)| {
-            let (x, y) = page.find_below(&o.test, step, &top)?;
+            let after = tried.get(&o.test).copied();
+            let (x, y) = page.find_below(&o.test, step, &top, after)?;
             let t = y + o.test.max_y();
             top.fetch_min(t, std::sync::atomic::Ordering::Relaxed);
             Some((t, x, y, k))
@@ -288,18 +295,25 @@ fn place_all(
         .map(|(s, t)| t.iter().map(|&a| orient(s, a, scale, cfg)).collect())
         .collect();
     let mut pages: Vec<Page> = vec![Page::new(cfg.resolution)];
+    // Per page, the last place taken by each footprint. Pages only fill up, so a later chart
+    // with the same footprint (small charts often rasterise alike) fits nowhere the earlier
+    // one did not, and its search resumes from there: the same places, found sooner.
+    let mut tried: Vec<FastMap<&Runs, (i32, i32)>> = vec![FastMap::default()];
     let mut spots: Vec<Option<Spot>> = (0..shapes.len()).map(|_| None).collect();
     for &c in order {
         let mut placed = pages.iter().enumerate().find_map(|(p, page)| {
-            best_spot(page, &oriented[c], step).map(|(x, y, k)| (p, x, y, k))
+            best_spot(page, &oriented[c], step, &tried[p]).map(|(x, y, k)| (p, x, y, k))
         });
         if placed.is_none() && pages.len() < pages_max {
             let page = Page::new(cfg.resolution);
-            placed = best_spot(&page, &oriented[c], step).map(|(x, y, k)| (pages.len(), x, y, k));
+            tried.push(FastMap::default());
+            placed = best_spot(&page, &oriented[c], step, &tried[pages.len()])
+                .map(|(x, y, k)| (pages.len(), x, y, k));
             pages.push(page);
         }
         let (p, x, y, k) = placed.ok_or(c)?;
         pages[p].insert(&oriented[c][k].store, x, y);
+        tried[p].insert(&oriented[c][k].test, (x, y));
         spots[c] = Some(Spot {
             page: p,
             x,

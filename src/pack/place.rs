@@ -164,15 +164,23 @@ impl Page {
     /// page and misses every taken texel.
     #[cfg(test)]
     pub fn find(&self, runs: &Runs, step: i32) -> Option<(i32, i32)> {
-        self.find_below(runs, step, &AtomicI32::new(i32::MAX))
+        self.find_below(runs, step, &AtomicI32::new(i32::MAX), None)
     }
 
     /// [`Page::find`] among origins whose footprint top (`y + runs.max_y()`) is at most `top`,
     /// read as the scan goes: searches of other orientations running alongside lower it when
     /// they find a place, and a place above theirs can never win. Lowering `top` only cuts
     /// scans that could not have won, so the best place found over all of them is the same
-    /// whatever the timing.
-    pub fn find_below(&self, runs: &Runs, step: i32, top: &AtomicI32) -> Option<(i32, i32)> {
+    /// whatever the timing. `after`, when given, is an origin known to be taken or unfit, with
+    /// every origin before it in scan order (lower, or as low and further left): the scan
+    /// resumes there.
+    pub fn find_below(
+        &self,
+        runs: &Runs,
+        step: i32,
+        top: &AtomicI32,
+        after: Option<(i32, i32)>,
+    ) -> Option<(i32, i32)> {
         let (min_x, max_x) = (runs.min_x(), runs.max_x());
         if runs.rows.is_empty() || max_x - min_x > self.n || runs.rows.len() as i32 > self.n {
             return None;
@@ -195,9 +203,14 @@ impl Page {
         widest.sort_unstable_by(|a, b| b.cmp(a));
         // The row that conflicted last is tried first: neighbouring candidates usually fail on it.
         let mut hot = 0usize;
-        let mut y = y_lo;
+        // Resuming: rows below `after`'s are skipped, and its own row starts right of it.
+        let (mut y, mut resume_x) = match after {
+            Some((ax, ay)) if ay >= y_lo => (ay, Some(ax + step)),
+            _ => (y_lo, None),
+        };
         while y <= limit() {
             let base = y + runs.y0;
+            let first_x = resume_x.take().map_or(x_lo, |ax| ax.max(x_lo));
             if widest
                 .iter()
                 .any(|&(l, k)| self.gap[(base + k) as usize] < l)
@@ -205,7 +218,7 @@ impl Page {
                 y += step;
                 continue;
             }
-            let mut x = x_lo;
+            let mut x = first_x;
             'cand: while x <= x_hi {
                 for i in 0..runs.rows.len() {
                     let k = (i + hot) % runs.rows.len();
@@ -276,6 +289,46 @@ mod tests {
         seen.sort();
         seen.dedup();
         assert_eq!(seen.len(), 10);
+    }
+
+    #[test]
+    fn resuming_after_the_last_place_of_a_footprint_finds_what_a_full_scan_finds() {
+        // A cluttered page (irregular blocks), then one footprint placed over and over: each
+        // search resumed after the previous place must land where a scan from the floor does.
+        let mut page = Page::new(48);
+        let mut r = crate::pack::tests::rng(7);
+        for _ in 0..40 {
+            let (x, y) = ((r() * 44.0) as i32, (r() * 44.0) as i32);
+            let (w, h) = (1 + (r() * 4.0) as i32, 1 + (r() * 4.0) as i32);
+            let block = Runs {
+                y0: 0,
+                rows: vec![vec![(0, w)]; h as usize],
+            };
+            page.insert(&block, x.min(48 - w), y.min(48 - h));
+        }
+        let l = rasterize(
+            [
+                [[0.01, 0.01], [2.9, 0.01], [2.9, 1.9]],
+                [[0.01, 0.01], [2.9, 1.9], [0.01, 1.9]],
+                [[0.01, 1.9], [1.2, 1.9], [0.01, 3.9]],
+            ]
+            .into_iter(),
+            0.0,
+        );
+        let mut last = None;
+        let mut placed = 0;
+        while let Some(full) = page.find(&l, 1) {
+            let resumed = page.find_below(&l, 1, &AtomicI32::new(i32::MAX), last);
+            assert_eq!(resumed, Some(full), "after {last:?}");
+            page.insert(&l.dilate(1), full.0, full.1);
+            last = Some(full);
+            placed += 1;
+        }
+        assert!(placed > 5, "{placed}");
+        assert_eq!(
+            page.find_below(&l, 1, &AtomicI32::new(i32::MAX), last),
+            None
+        );
     }
 
     #[test]

@@ -15,7 +15,7 @@ pub(crate) const GROW: f64 = REACH + 1e-3;
 
 /// Rows of half-open texel runs `[start, end)`, in a chart-local frame whose row 0 is
 /// `y0` (rows may start below zero once dilated).
-#[derive(Debug, Clone, Default, PartialEq, Eq)]
+#[derive(Debug, Clone, Default, PartialEq, Eq, Hash)]
 pub(crate) struct Runs {
     /// Row of `rows[0]`.
     pub y0: i32,
