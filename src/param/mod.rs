@@ -210,9 +210,9 @@ struct Attempt {
     refiner: Option<Arc<Refiner>>,
 }
 
-/// A chart's first map (LSCM, or the fallback), unrefined, with its angle distortion: what
-/// slits are judged by, as it costs one solve where a whole [`Attempt`] also sets
-/// up and runs the refinement.
+/// A chart's first map (LSCM, or the fallback), unrefined, with its stretch and angle
+/// distortion: what slits are judged by, as it costs one solve where a whole [`Attempt`] also
+/// sets up and runs the refinement.
 struct FirstMap {
     pos: Vec<[f64; 3]>,
     uv: Vec<[f64; 2]>,
@@ -367,8 +367,6 @@ pub fn flatten(
     let needs_split = |a: &Attempt, area: f64| {
         a.stretch > limit || a.conformal > conformal_limit || sprawls(a, area)
     };
-    let chart_area =
-        |ch: &ChartMesh| -> f64 { ch.face_surface.iter().map(|&f| geom.area[f as usize]).sum() };
     // Slits tried on stretched charts, by their faces: `Some` where they brought the chart
     // within the limits, so it is not split (see below).
     let mut slit_cache: crate::hash::FastMap<Vec<u32>, Option<slit::Slit>> =
@@ -391,6 +389,11 @@ pub fn flatten(
                 .entry(ch.face_surface.clone())
                 .or_insert_with(|| r.clone());
         }
+        let areas: Vec<f64> = c
+            .charts
+            .iter()
+            .map(|ch| ch.face_surface.iter().map(|&f| geom.area[f as usize]).sum())
+            .collect();
         // A valid map stretched beyond the limits by cone points inside the chart is slit
         // open there instead of split, when that brings it within the limits and removes
         // most of its angle distortion too: that costs a seam, not a chart.
@@ -402,7 +405,7 @@ pub fn flatten(
                 .enumerate()
                 .map(|(ci, (ch, r))| {
                     let a = r.as_ref()?;
-                    let area = chart_area(ch);
+                    let area = areas[ci];
                     if !needs_split(a, area)
                         || sprawls(a, area)
                         || slit_cache.contains_key(&ch.face_surface)
@@ -435,9 +438,7 @@ pub fn flatten(
         for (ci, r) in results.iter().enumerate() {
             // Valid and within the distortion limits: done. Valid but distorted: split while
             // the depth allows, else keep it (LSCM beats the fallback on distortion).
-            let stretched = r
-                .as_ref()
-                .is_some_and(|a| needs_split(a, chart_area(&c.charts[ci])));
+            let stretched = r.as_ref().is_some_and(|a| needs_split(a, areas[ci]));
             let slit_open = slit_cache
                 .get(&c.charts[ci].face_surface)
                 .is_some_and(|s| s.is_some());
@@ -510,7 +511,7 @@ pub fn flatten(
                     if let Some(Some(rescued)) = slit_cache.get(&ch.face_surface) {
                         return Some(rescued.clone());
                     }
-                    let area = chart_area(ch);
+                    let area = areas[ci];
                     let fits = |b: &Attempt| !needs_split(b, area);
                     slit::slit_chart(
                         surface,

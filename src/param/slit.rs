@@ -29,7 +29,8 @@ const KEEP_SHARE: f64 = 0.93;
 /// leave at most this share of its angle distortion: the sign that its distortion sat in cone
 /// points. Where it is spread over the chart, halving is the better repair: on cow, slitting
 /// its three stretched charts (angle distortion down by a sixth to a half) cost 3 points of
-/// utilization, while suzanne's nine small ones (down by 95-100 %) save nine charts.
+/// utilization, while keeping suzanne's six small ones whole (down by 95-100 %) saves nine
+/// charts, as a split chart often splits again.
 pub(super) const RESCUE_SHARE: f64 = 0.5;
 
 /// The angle deficit (2π minus the 3D angle sum) below which a vertex is not worth a slit:
@@ -91,9 +92,13 @@ pub(super) fn slit_chart(
     cfg: &ParamConfig,
     fits: &(dyn Fn(&Attempt) -> bool + Sync),
 ) -> Option<Slit> {
+    let mut excess = (goal.excess)(first.0, first.1);
+    // Most charts need no slit: decide that before setting anything up.
+    if excess <= goal.above {
+        return None;
+    }
     let mut seams = Vec::new();
     let mut tried = vec![false; surface.positions.len()];
-    let mut excess = (goal.excess)(first.0, first.1);
     // Slits are judged on first maps (one solve each); the chart is refined once, at the end.
     let mut best: Option<(ChartMesh, super::FirstMap)> = None;
     for _ in 0..MAX_SLITS {
