@@ -260,7 +260,7 @@ fn best_spot(
     page: &Page,
     turns: &[Oriented],
     step: i32,
-    tried: &FastMap<&Runs, (i32, i32)>,
+    tried: &FastMap<Runs, (i32, i32)>,
 ) -> Option<(i32, i32, usize)> {
     let top = std::sync::atomic::AtomicI32::new(i32::MAX);
     turns
@@ -277,6 +277,10 @@ fn best_spot(
         .map(|(_, x, y, k)| (x, y, k))
 }
 
+/// Charts rasterised together, in parallel: a packing that fails early (most of a scale
+/// search's tries) rasterises only the charts it reached, not all of them.
+const RASTER_CHUNK: usize = 16;
+
 /// Places the charts (in `order`) at `scale`: into one page when `pages_max` is 1, else into
 /// as many as needed up to `pages_max`. `Err(chart)` names the first chart that found no place.
 fn place_all(
@@ -288,32 +292,44 @@ fn place_all(
     cfg: &PackConfig,
 ) -> Result<(Vec<Oriented>, Vec<Spot>), usize> {
     let step = if cfg.block_align { 4 } else { 1 };
-    // All orientations of all charts at this scale, rasterised in parallel.
-    let oriented: Vec<Vec<Oriented>> = shapes
-        .par_iter()
-        .zip(turns)
-        .map(|(s, t)| t.iter().map(|&a| orient(s, a, scale, cfg)).collect())
-        .collect();
+    let mut oriented: Vec<Option<Vec<Oriented>>> = (0..shapes.len()).map(|_| None).collect();
     let mut pages: Vec<Page> = vec![Page::new(cfg.resolution)];
     // Per page, the last place taken by each footprint. Pages only fill up, so a later chart
     // with the same footprint (small charts often rasterise alike) fits nowhere the earlier
     // one did not, and its search resumes from there: the same places, found sooner.
-    let mut tried: Vec<FastMap<&Runs, (i32, i32)>> = vec![FastMap::default()];
+    let mut tried: Vec<FastMap<Runs, (i32, i32)>> = vec![FastMap::default()];
     let mut spots: Vec<Option<Spot>> = (0..shapes.len()).map(|_| None).collect();
-    for &c in order {
+    for (i, &c) in order.iter().enumerate() {
+        if oriented[c].is_none() {
+            // All orientations of the next charts at this scale.
+            let next = &order[i..(i + RASTER_CHUNK).min(order.len())];
+            let done: Vec<Vec<Oriented>> = next
+                .par_iter()
+                .map(|&k| {
+                    turns[k]
+                        .iter()
+                        .map(|&a| orient(&shapes[k], a, scale, cfg))
+                        .collect()
+                })
+                .collect();
+            for (&k, o) in next.iter().zip(done) {
+                oriented[k] = Some(o);
+            }
+        }
+        let mine = oriented[c].as_deref().unwrap_or_default();
         let mut placed = pages.iter().enumerate().find_map(|(p, page)| {
-            best_spot(page, &oriented[c], step, &tried[p]).map(|(x, y, k)| (p, x, y, k))
+            best_spot(page, mine, step, &tried[p]).map(|(x, y, k)| (p, x, y, k))
         });
         if placed.is_none() && pages.len() < pages_max {
             let page = Page::new(cfg.resolution);
             tried.push(FastMap::default());
-            placed = best_spot(&page, &oriented[c], step, &tried[pages.len()])
+            placed = best_spot(&page, mine, step, &tried[pages.len()])
                 .map(|(x, y, k)| (pages.len(), x, y, k));
             pages.push(page);
         }
         let (p, x, y, k) = placed.ok_or(c)?;
-        pages[p].insert(&oriented[c][k].store, x, y);
-        tried[p].insert(&oriented[c][k].test, (x, y));
+        pages[p].insert(&mine[k].store, x, y);
+        tried[p].insert(mine[k].test.clone(), (x, y));
         spots[c] = Some(Spot {
             page: p,
             x,
@@ -326,8 +342,9 @@ fn place_all(
     let chosen = oriented
         .into_iter()
         .zip(&spots)
-        .map(|(mut o, s)| o.swap_remove(s.turn))
-        .collect();
+        .map(|(o, s)| o.map(|mut o| o.swap_remove(s.turn)))
+        .collect::<Option<Vec<Oriented>>>()
+        .ok_or(0usize)?;
     Ok((chosen, spots))
 }
 
