@@ -155,9 +155,19 @@ impl Config {
         if self.pack.max_atlases == 0 {
             return Err(invalid("pack.max_atlases", "must be at least 1"));
         }
+        if self.pack.attempts > MAX_PACK_ATTEMPTS {
+            return Err(invalid(
+                "pack.attempts",
+                "must be at most 1000 (each attempt is one more packing of every chart)",
+            ));
+        }
         Ok(())
     }
 }
+
+/// Beyond this many, packing attempts cost minutes on a large asset and have long stopped
+/// finding anything.
+const MAX_PACK_ATTEMPTS: u32 = 1000;
 
 /// A batch file (`unfold run`): `[run]` settings, global stage sections (the same as a
 /// single-asset config, defaults for every job) and `[[job]]` entries with per-job overrides.

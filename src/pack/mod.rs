@@ -52,6 +52,9 @@ pub struct PackConfig {
     pub max_atlases: u32,
     /// Align charts to 4×4 texel blocks, none shared by two charts (BCn compression).
     pub block_align: bool,
+    /// Packings tried above the largest scale the search found, each placing the chart the
+    /// last one failed on earlier in the order.
+    pub attempts: u32,
 }
 
 impl Default for PackConfig {
@@ -63,6 +66,7 @@ impl Default for PackConfig {
             texels_per_unit: None,
             max_atlases: 1,
             block_align: false,
+            attempts: 0,
         }
     }
 }
@@ -433,6 +437,22 @@ pub fn pack(charts: &[ChartShape], cfg: &PackConfig) -> Result<Atlas, PackError>
                     Err(_) => hi = mid,
                 }
             }
+            // The search's packings all follow one greedy order. Just above its scale a
+            // packing fails at one chart that found no place, with room left on the page in
+            // pieces the charts before it cut up; placed earlier, it often takes one of them
+            // whole. Each attempt packs a step above the best scale so far with the order the
+            // failures taught: the failing chart moves halfway to the front.
+            let mut order = order.clone();
+            let mut t = best.0 * ATTEMPT_STEP;
+            for _ in 0..cfg.attempts {
+                match place_all(charts, &turns, &order, t, 1, cfg) {
+                    Ok(r) => {
+                        best = (t, r);
+                        t *= ATTEMPT_STEP;
+                    }
+                    Err(c) => promote(&mut order, c),
+                }
+            }
             best
         }
     };
@@ -462,6 +482,19 @@ pub fn pack(charts: &[ChartShape], cfg: &PackConfig) -> Result<Atlas, PackError>
         texels_per_unit: scale,
         placements,
     })
+}
+
+/// Scale step of a packing attempt above the search's result: a little above its 0.3 %
+/// resolution, so an attempt never repeats a scale the search already failed at with the same
+/// order.
+const ATTEMPT_STEP: f64 = 1.004;
+
+/// Moves chart `c` halfway to the front of `order`.
+fn promote(order: &mut Vec<usize>, c: usize) {
+    if let Some(i) = order.iter().position(|&o| o == c) {
+        let v = order.remove(i);
+        order.insert(i / 2, v);
+    }
 }
 
 /// Convex hull (Andrew's monotone chain), counter-clockwise, no collinear points.
@@ -650,6 +683,43 @@ pub(crate) mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn packing_attempts_only_raise_the_density_and_keep_padding() {
+        // Concave stars leave pieces of page that a greedy order cuts up: the attempts must
+        // find a denser packing on some of these sets and never a looser or invalid one.
+        let mut gained = 0;
+        for seed in 1..=8 {
+            let mut r = rng(100 + seed);
+            let owned: Vec<Owned> = (0..30)
+                .map(|_| {
+                    let radii: Vec<f64> = (0..6 + (r() * 12.0) as usize)
+                        .map(|_| 0.3 + r() * 1.2)
+                        .collect();
+                    star(&radii, [0.0, 0.0])
+                })
+                .collect();
+            let base = PackConfig {
+                resolution: 256,
+                ..PackConfig::default()
+            };
+            let tried = PackConfig {
+                attempts: 12,
+                ..base
+            };
+            let a = pack(&shapes(&owned), &base).unwrap();
+            let b = pack(&shapes(&owned), &tried).unwrap();
+            check(&owned, &b, &tried);
+            assert!(b.texels_per_unit >= a.texels_per_unit, "seed {seed}");
+            if b.texels_per_unit > a.texels_per_unit {
+                gained += 1;
+            }
+        }
+        assert!(
+            gained >= 2,
+            "attempts raised the density on {gained} of 8 sets"
+        );
     }
 
     #[test]
