@@ -74,7 +74,7 @@ pub struct ParamConfig {
 impl Default for ParamConfig {
     fn default() -> Self {
         ParamConfig {
-            max_chart_stretch: 1.02,
+            max_chart_stretch: 1.01,
             max_chart_conformal: 0.0,
             sprawl_fill: 0.4,
             sprawl_share: 0.02,
