@@ -250,6 +250,7 @@ fn area(shape: &ChartShape) -> f64 {
 }
 
 /// A chart placed: its orientation and origin on a page.
+#[derive(Debug, Clone, Copy)]
 struct Spot {
     page: usize,
     x: i32,
@@ -295,61 +296,148 @@ fn place_all(
     pages_max: usize,
     cfg: &PackConfig,
 ) -> Result<(Vec<Oriented>, Vec<Spot>), usize> {
-    let step = if cfg.block_align { 4 } else { 1 };
-    let mut oriented: Vec<Option<Vec<Oriented>>> = (0..shapes.len()).map(|_| None).collect();
-    let mut pages: Vec<Page> = vec![Page::new(cfg.resolution)];
-    // Per page, the last place taken by each footprint. Pages only fill up, so a later chart
-    // with the same footprint (small charts often rasterise alike) fits nowhere the earlier
-    // one did not, and its search resumes from there: the same places, found sooner.
-    let mut tried: Vec<FastMap<Runs, (i32, i32)>> = vec![FastMap::default()];
-    let mut spots: Vec<Option<Spot>> = (0..shapes.len()).map(|_| None).collect();
-    for (i, &c) in order.iter().enumerate() {
-        if oriented[c].is_none() {
-            // All orientations of the next charts at this scale.
-            let next = &order[i..(i + RASTER_CHUNK).min(order.len())];
-            let done: Vec<Vec<Oriented>> = next
-                .par_iter()
-                .map(|&k| {
-                    turns[k]
-                        .iter()
-                        .map(|&a| orient(&shapes[k], a, scale, cfg))
-                        .collect()
-                })
-                .collect();
-            for (&k, o) in next.iter().zip(done) {
-                oriented[k] = Some(o);
+    let mut packer = Packer::new(shapes, turns, scale, pages_max, cfg, false);
+    let layout = packer.place(order)?;
+    Ok(packer.finish(layout))
+}
+
+/// What a packing has placed: its first `done` charts.
+#[derive(Clone)]
+struct Layout {
+    done: usize,
+    pages: Vec<Page>,
+    /// Per page, the last place taken by each footprint. Pages only fill up, so a later chart
+    /// with the same footprint (small charts often rasterise alike) fits nowhere the earlier
+    /// one did not, and its search resumes from there: the same places, found sooner.
+    tried: Vec<FastMap<Runs, (i32, i32)>>,
+    spots: Vec<Option<Spot>>,
+}
+
+/// Packings at one scale. Charts are rasterised once for all of them, and with `keep`, the
+/// layouts of the last packing after its first 1, 2, 4, 8, ... charts are kept: a packing
+/// whose order starts like the last one's starts from the longest of them it shares, and
+/// places exactly what it would from an empty page.
+struct Packer<'a> {
+    shapes: &'a [ChartShape<'a>],
+    turns: &'a [Vec<f64>],
+    scale: f64,
+    pages_max: usize,
+    cfg: &'a PackConfig,
+    oriented: Vec<Option<Vec<Oriented>>>,
+    keep: bool,
+    order: Vec<usize>,
+    saved: Vec<Layout>,
+}
+
+impl<'a> Packer<'a> {
+    fn new(
+        shapes: &'a [ChartShape<'a>],
+        turns: &'a [Vec<f64>],
+        scale: f64,
+        pages_max: usize,
+        cfg: &'a PackConfig,
+        keep: bool,
+    ) -> Packer<'a> {
+        Packer {
+            shapes,
+            turns,
+            scale,
+            pages_max,
+            cfg,
+            oriented: (0..shapes.len()).map(|_| None).collect(),
+            keep,
+            order: Vec::new(),
+            saved: Vec::new(),
+        }
+    }
+
+    /// Places the charts in `order`; `Err(chart)` names the first that found no place.
+    fn place(&mut self, order: &[usize]) -> Result<Layout, usize> {
+        let cfg = self.cfg;
+        let step = if cfg.block_align { 4 } else { 1 };
+        let common = self
+            .order
+            .iter()
+            .zip(order)
+            .take_while(|(a, b)| a == b)
+            .count();
+        self.saved.retain(|l| l.done <= common);
+        self.order = order.to_vec();
+        let mut layout = self.saved.last().cloned().unwrap_or_else(|| Layout {
+            done: 0,
+            pages: vec![Page::new(cfg.resolution)],
+            tried: vec![FastMap::default()],
+            spots: (0..self.shapes.len()).map(|_| None).collect(),
+        });
+        for i in layout.done..order.len() {
+            let c = order[i];
+            if self.oriented[c].is_none() {
+                // All orientations of the next charts at this scale (an earlier packing at
+                // it may have rasterised some).
+                let next: Vec<usize> = order[i..(i + RASTER_CHUNK).min(order.len())]
+                    .iter()
+                    .copied()
+                    .filter(|&k| self.oriented[k].is_none())
+                    .collect();
+                let (shapes, turns, scale) = (self.shapes, self.turns, self.scale);
+                let done: Vec<Vec<Oriented>> = next
+                    .par_iter()
+                    .map(|&k| {
+                        turns[k]
+                            .iter()
+                            .map(|&a| orient(&shapes[k], a, scale, cfg))
+                            .collect()
+                    })
+                    .collect();
+                for (&k, o) in next.iter().zip(done) {
+                    self.oriented[k] = Some(o);
+                }
+            }
+            let mine = self.oriented[c].as_deref().unwrap_or_default();
+            let Layout {
+                pages,
+                tried,
+                spots,
+                ..
+            } = &mut layout;
+            let mut placed = pages.iter().enumerate().find_map(|(p, page)| {
+                best_spot(page, mine, step, &tried[p]).map(|(x, y, k)| (p, x, y, k))
+            });
+            if placed.is_none() && pages.len() < self.pages_max {
+                let page = Page::new(cfg.resolution);
+                tried.push(FastMap::default());
+                placed = best_spot(&page, mine, step, &tried[pages.len()])
+                    .map(|(x, y, k)| (pages.len(), x, y, k));
+                pages.push(page);
+            }
+            let (p, x, y, k) = placed.ok_or(c)?;
+            pages[p].insert(&mine[k].store, x, y);
+            tried[p].insert(mine[k].test.clone(), (x, y));
+            spots[c] = Some(Spot {
+                page: p,
+                x,
+                y,
+                turn: k,
+            });
+            layout.done = i + 1;
+            if self.keep && layout.done.is_power_of_two() {
+                self.saved.push(layout.clone());
             }
         }
-        let mine = oriented[c].as_deref().unwrap_or_default();
-        let mut placed = pages.iter().enumerate().find_map(|(p, page)| {
-            best_spot(page, mine, step, &tried[p]).map(|(x, y, k)| (p, x, y, k))
-        });
-        if placed.is_none() && pages.len() < pages_max {
-            let page = Page::new(cfg.resolution);
-            tried.push(FastMap::default());
-            placed = best_spot(&page, mine, step, &tried[pages.len()])
-                .map(|(x, y, k)| (pages.len(), x, y, k));
-            pages.push(page);
-        }
-        let (p, x, y, k) = placed.ok_or(c)?;
-        pages[p].insert(&mine[k].store, x, y);
-        tried[p].insert(mine[k].test.clone(), (x, y));
-        spots[c] = Some(Spot {
-            page: p,
-            x,
-            y,
-            turn: k,
-        });
+        Ok(layout)
     }
-    let spots: Option<Vec<Spot>> = spots.into_iter().collect();
-    let spots = spots.ok_or(0usize)?;
-    let chosen = oriented
-        .into_iter()
-        .zip(&spots)
-        .map(|(o, s)| o.map(|mut o| o.swap_remove(s.turn)))
-        .collect::<Option<Vec<Oriented>>>()
-        .ok_or(0usize)?;
-    Ok((chosen, spots))
+
+    /// Each chart's chosen orientation and place, from a layout of all of them.
+    fn finish(self, layout: Layout) -> (Vec<Oriented>, Vec<Spot>) {
+        let spots: Vec<Spot> = layout.spots.into_iter().flatten().collect();
+        let chosen = self
+            .oriented
+            .into_iter()
+            .zip(&spots)
+            .filter_map(|(o, s)| o.map(|mut o| o.swap_remove(s.turn)))
+            .collect();
+        (chosen, spots)
+    }
 }
 
 /// Packs charts (UVs at 3D scale, as [`crate::param::flatten`] returns them).
@@ -442,13 +530,17 @@ pub fn pack(charts: &[ChartShape], cfg: &PackConfig) -> Result<Atlas, PackError>
             // pieces the charts before it cut up; placed earlier, it often takes one of them
             // whole. Each attempt packs a step above the best scale so far with the order the
             // failures taught: the failing chart moves halfway to the front.
+            // Failed attempts at one scale share their charts' rasters and the layouts of the
+            // order's unchanged first half.
             let mut order = order.clone();
             let mut t = best.0 * ATTEMPT_STEP;
+            let mut packer = Packer::new(charts, &turns, t, 1, cfg, true);
             for _ in 0..cfg.attempts {
-                match place_all(charts, &turns, &order, t, 1, cfg) {
-                    Ok(r) => {
-                        best = (t, r);
+                match packer.place(&order) {
+                    Ok(layout) => {
+                        best = (t, packer.finish(layout));
                         t *= ATTEMPT_STEP;
+                        packer = Packer::new(charts, &turns, t, 1, cfg, true);
                     }
                     Err(c) => promote(&mut order, c),
                 }
@@ -719,6 +811,58 @@ pub(crate) mod tests {
         assert!(
             gained >= 2,
             "attempts raised the density on {gained} of 8 sets"
+        );
+    }
+
+    #[test]
+    fn a_packing_resumed_from_a_shared_start_places_what_a_fresh_one_does() {
+        let mut r = rng(77);
+        let owned: Vec<Owned> = (0..40)
+            .map(|_| {
+                let radii: Vec<f64> = (0..6 + (r() * 10.0) as usize)
+                    .map(|_| 0.3 + r() * 1.2)
+                    .collect();
+                star(&radii, [0.0, 0.0])
+            })
+            .collect();
+        let charts = shapes(&owned);
+        let cfg = PackConfig {
+            resolution: 128,
+            ..PackConfig::default()
+        };
+        let turns: Vec<Vec<f64>> = charts.iter().map(|s| angles(s, cfg.rotate)).collect();
+        let spots = |l: &Layout| -> Vec<Option<(usize, i32, i32, usize)>> {
+            l.spots
+                .iter()
+                .map(|s| s.map(|s| (s.page, s.x, s.y, s.turn)))
+                .collect()
+        };
+        let mut order: Vec<usize> = (0..charts.len()).collect();
+        let (mut resumed, mut failures) = (0, 0);
+        for scale in [14.0, 16.0, 18.0] {
+            let mut packer = Packer::new(&charts, &turns, scale, 1, &cfg, true);
+            for _ in 0..6 {
+                let kept = packer.saved.last().map_or(0, |l| l.done);
+                let a = packer.place(&order);
+                let b = Packer::new(&charts, &turns, scale, 1, &cfg, false).place(&order);
+                match (&a, &b) {
+                    (Ok(a), Ok(b)) => assert_eq!(spots(a), spots(b)),
+                    (Err(a), Err(b)) => assert_eq!(a, b),
+                    _ => panic!("resumed and fresh packings disagree at scale {scale}"),
+                }
+                resumed += usize::from(kept > 0);
+                match a {
+                    Ok(_) => break,
+                    Err(c) => {
+                        failures += 1;
+                        promote(&mut order, c);
+                    }
+                }
+            }
+        }
+        assert!(
+            failures >= 3 && resumed >= 3,
+            "{failures} failures, {resumed} resumed"
         );
     }
 
