@@ -427,7 +427,8 @@ impl<'a> Packer<'a> {
         Ok(layout)
     }
 
-    /// Each chart's chosen orientation and place, from a layout of all of them.
+    /// Each chart's chosen orientation and place, from a layout of all of them (one that
+    /// [`Packer::place`] returned).
     fn finish(self, layout: Layout) -> (Vec<Oriented>, Vec<Spot>) {
         let spots: Vec<Spot> = layout.spots.into_iter().flatten().collect();
         let chosen = self
@@ -529,9 +530,9 @@ pub fn pack(charts: &[ChartShape], cfg: &PackConfig) -> Result<Atlas, PackError>
             // packing fails at one chart that found no place, with room left on the page in
             // pieces the charts before it cut up; placed earlier, it often takes one of them
             // whole. Each attempt packs a step above the best scale so far with the order the
-            // failures taught: the failing chart moves halfway to the front.
-            // Failed attempts at one scale share their charts' rasters and the layouts of the
-            // order's unchanged first half.
+            // failures taught: the failing chart moves halfway to the front. Failed attempts
+            // at one scale share their charts' rasters and the layouts of the order's
+            // unchanged first half.
             let mut order = order.clone();
             let mut t = best.0 * ATTEMPT_STEP;
             let mut packer = Packer::new(charts, &turns, t, 1, cfg, true);
