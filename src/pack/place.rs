@@ -201,7 +201,9 @@ impl Page {
             .filter(|&(l, _)| l > 0)
             .collect();
         widest.sort_unstable_by(|a, b| b.cmp(a));
-        // The row that conflicted last is tried first: neighbouring candidates usually fail on it.
+        // Candidates test rows in the same order, widest first (a wide run is the likeliest to
+        // hit a taken texel, and its conflict moves the candidate furthest), starting at the
+        // row that conflicted last: neighbouring candidates usually fail on it.
         let mut hot = 0usize;
         // Resuming: rows below `after`'s are skipped, and its own row starts right of it.
         let (mut y, mut resume_x) = match after {
@@ -220,12 +222,13 @@ impl Page {
             }
             let mut x = first_x;
             'cand: while x <= x_hi {
-                for i in 0..runs.rows.len() {
-                    let k = (i + hot) % runs.rows.len();
+                for i in 0..widest.len() {
+                    let h = (i + hot) % widest.len();
+                    let k = widest[h].1 as usize;
                     let yy = y + runs.y0 + k as i32;
                     for &(a, b) in &runs.rows[k] {
                         if let Some(c) = self.last_taken(yy, x + a, x + b) {
-                            hot = k;
+                            hot = h;
                             // Next place this run fits in its own row; none: next y.
                             match self.next_gap(yy, c + 1, b - a) {
                                 Some(g) => x = up(g - a),
