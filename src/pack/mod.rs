@@ -66,7 +66,7 @@ impl Default for PackConfig {
             texels_per_unit: None,
             max_atlases: 1,
             block_align: false,
-            attempts: 0,
+            attempts: 16,
         }
     }
 }
@@ -327,6 +327,8 @@ struct Packer<'a> {
     keep: bool,
     order: Vec<usize>,
     saved: Vec<Layout>,
+    /// Charts placed over all packings so far: the work they cost.
+    placed: usize,
 }
 
 impl<'a> Packer<'a> {
@@ -348,6 +350,7 @@ impl<'a> Packer<'a> {
             keep,
             order: Vec::new(),
             saved: Vec::new(),
+            placed: 0,
         }
     }
 
@@ -410,6 +413,7 @@ impl<'a> Packer<'a> {
                     .map(|(x, y, k)| (pages.len(), x, y, k));
                 pages.push(page);
             }
+            self.placed += 1;
             let (p, x, y, k) = placed.ok_or(c)?;
             pages[p].insert(&mine[k].store, x, y);
             tried[p].insert(mine[k].test.clone(), (x, y));
@@ -533,12 +537,19 @@ pub fn pack(charts: &[ChartShape], cfg: &PackConfig) -> Result<Atlas, PackError>
             // failures taught: the failing chart moves halfway to the front. Failed attempts
             // at one scale share their charts' rasters and the layouts of the order's
             // unchanged first half.
+            // With many charts an attempt fails late and costs nearly a whole packing while it
+            // moves little, so all attempts together place at most ATTEMPT_CHARTS charts each.
             let mut order = order.clone();
             let mut t = best.0 * ATTEMPT_STEP;
             let mut packer = Packer::new(charts, &turns, t, 1, cfg, true);
+            let (mut work, budget) = (0, cfg.attempts as usize * ATTEMPT_CHARTS);
             for _ in 0..cfg.attempts {
+                if work + packer.placed >= budget {
+                    break;
+                }
                 match packer.place(&order) {
                     Ok(layout) => {
+                        work += packer.placed;
                         best = (t, packer.finish(layout));
                         t *= ATTEMPT_STEP;
                         packer = Packer::new(charts, &turns, t, 1, cfg, true);
@@ -581,6 +592,11 @@ pub fn pack(charts: &[ChartShape], cfg: &PackConfig) -> Result<Atlas, PackError>
 /// resolution, so an attempt never repeats a scale the search already failed at with the same
 /// order.
 const ATTEMPT_STEP: f64 = 1.004;
+
+/// Charts an attempt may place on average (see [`pack`]): enough for all 16 default attempts
+/// on the corpus's meshes (12-75 charts, attempts failing a third to halfway through), a few
+/// on DamagedHelmet's 930 charts.
+const ATTEMPT_CHARTS: usize = 64;
 
 /// Moves chart `c` halfway to the front of `order`.
 fn promote(order: &mut Vec<usize>, c: usize) {
@@ -795,6 +811,7 @@ pub(crate) mod tests {
                 .collect();
             let base = PackConfig {
                 resolution: 256,
+                attempts: 0,
                 ..PackConfig::default()
             };
             let tried = PackConfig {
