@@ -794,21 +794,26 @@ pub(crate) mod tests {
         }
     }
 
+    /// `n` random concave stars of 6 to 6 + `spikes` points (deterministic in `seed`).
+    fn stars(seed: u64, n: usize, spikes: f64) -> Vec<Owned> {
+        let mut r = rng(seed);
+        (0..n)
+            .map(|_| {
+                let radii: Vec<f64> = (0..6 + (r() * spikes) as usize)
+                    .map(|_| 0.3 + r() * 1.2)
+                    .collect();
+                star(&radii, [0.0, 0.0])
+            })
+            .collect()
+    }
+
     #[test]
     fn packing_attempts_only_raise_the_density_and_keep_padding() {
         // Concave stars leave pieces of page that a greedy order cuts up: the attempts must
         // find a denser packing on some of these sets and never a looser or invalid one.
         let mut gained = 0;
         for seed in 1..=8 {
-            let mut r = rng(100 + seed);
-            let owned: Vec<Owned> = (0..30)
-                .map(|_| {
-                    let radii: Vec<f64> = (0..6 + (r() * 12.0) as usize)
-                        .map(|_| 0.3 + r() * 1.2)
-                        .collect();
-                    star(&radii, [0.0, 0.0])
-                })
-                .collect();
+            let owned = stars(100 + seed, 30, 12.0);
             let base = PackConfig {
                 resolution: 256,
                 attempts: 0,
@@ -834,15 +839,7 @@ pub(crate) mod tests {
 
     #[test]
     fn a_packing_resumed_from_a_shared_start_places_what_a_fresh_one_does() {
-        let mut r = rng(77);
-        let owned: Vec<Owned> = (0..40)
-            .map(|_| {
-                let radii: Vec<f64> = (0..6 + (r() * 10.0) as usize)
-                    .map(|_| 0.3 + r() * 1.2)
-                    .collect();
-                star(&radii, [0.0, 0.0])
-            })
-            .collect();
+        let owned = stars(77, 40, 10.0);
         let charts = shapes(&owned);
         let cfg = PackConfig {
             resolution: 128,
