@@ -158,7 +158,7 @@ impl Config {
         if self.pack.attempts > MAX_PACK_ATTEMPTS {
             return Err(invalid(
                 "pack.attempts",
-                "must be at most 1000 (each attempt is one more packing of every chart)",
+                "must be at most 1000 (each attempt can cost up to one more packing of every chart)",
             ));
         }
         Ok(())

@@ -537,6 +537,7 @@ pub fn pack(charts: &[ChartShape], cfg: &PackConfig) -> Result<Atlas, PackError>
             // failures taught: the failing chart moves halfway to the front. Failed attempts
             // at one scale share their charts' rasters and the layouts of the order's
             // unchanged first half.
+            //
             // With many charts an attempt fails late and costs nearly a whole packing while it
             // moves little, so all attempts together place at most ATTEMPT_CHARTS charts each.
             let mut order = order.clone();
@@ -857,7 +858,20 @@ pub(crate) mod tests {
         for scale in [14.0, 16.0, 18.0] {
             let mut packer = Packer::new(&charts, &turns, scale, 1, &cfg, true);
             for _ in 0..6 {
-                let kept = packer.saved.last().map_or(0, |l| l.done);
+                // The longest kept layout this order shares: where the packing resumes.
+                let common = packer
+                    .order
+                    .iter()
+                    .zip(&order)
+                    .take_while(|(a, b)| a == b)
+                    .count();
+                let start = packer
+                    .saved
+                    .iter()
+                    .filter(|l| l.done <= common)
+                    .map(|l| l.done)
+                    .max()
+                    .unwrap_or(0);
                 let a = packer.place(&order);
                 let b = Packer::new(&charts, &turns, scale, 1, &cfg, false).place(&order);
                 match (&a, &b) {
@@ -865,7 +879,7 @@ pub(crate) mod tests {
                     (Err(a), Err(b)) => assert_eq!(a, b),
                     _ => panic!("resumed and fresh packings disagree at scale {scale}"),
                 }
-                resumed += usize::from(kept > 0);
+                resumed += usize::from(start > 0);
                 match a {
                     Ok(_) => break,
                     Err(c) => {
