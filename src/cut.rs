@@ -36,6 +36,18 @@ pub struct ChartMesh {
     pub boundary: Vec<u32>,
 }
 
+impl ChartMesh {
+    /// The local face holding boundary edge `i` (from `boundary[i]` to the next vertex).
+    pub fn boundary_face(&self, i: usize) -> Option<u32> {
+        let n = self.boundary.len();
+        let (a, b) = (*self.boundary.get(i)?, self.boundary[(i + 1) % n]);
+        self.faces
+            .iter()
+            .position(|f| (0..3).any(|k| f[k] == a && f[(k + 1) % 3] == b))
+            .map(|f| f as u32)
+    }
+}
+
 /// The cut surface: one disk per chart, and every seam.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Cut {

@@ -66,9 +66,35 @@ pub fn check_chart(faces: &[[u32; 3]], uv: &[[f64; 2]], boundary: &[u32]) -> Cha
 /// Counts intersecting pairs of edges of the closed polygon `loop_` (vertex ids into `uv`),
 /// with a uniform grid so that only nearby edges are tested: O(n) for a well-spread boundary.
 pub fn boundary_self_intersections(uv: &[[f64; 2]], loop_: &[u32]) -> usize {
+    let mut count = 0;
+    boundary_conflicts(uv, loop_, |_, _| {
+        count += 1;
+        true
+    });
+    count
+}
+
+/// The first pair of edges of `loop_` found to intersect, as positions in the loop (edge `i`
+/// runs from `loop_[i]` to the next vertex): where a repair has to separate the chart.
+pub fn boundary_crossing(uv: &[[f64; 2]], loop_: &[u32]) -> Option<(usize, usize)> {
+    let mut first = None;
+    boundary_conflicts(uv, loop_, |i, j| {
+        first = Some((i, j));
+        false
+    });
+    first
+}
+
+/// Calls `conflict(i, j)` for pairs of intersecting edges of `loop_` (a degenerate loop, with
+/// every vertex in one place, is reported edge by edge) until it returns false.
+fn boundary_conflicts(
+    uv: &[[f64; 2]],
+    loop_: &[u32],
+    mut conflict: impl FnMut(usize, usize) -> bool,
+) {
     let n = loop_.len();
     if n < 3 {
-        return 0;
+        return;
     }
     let seg = |i: usize| (uv[loop_[i] as usize], uv[loop_[(i + 1) % n] as usize]);
     let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
@@ -84,14 +110,18 @@ pub fn boundary_self_intersections(uv: &[[f64; 2]], loop_: &[u32]) -> usize {
     let cell = (total_len / n as f64).max((hi[0] - lo[0]).max(hi[1] - lo[1]) / 1024.0);
     if !cell.is_finite() || cell <= 0.0 {
         // Every boundary vertex in one place: the boundary is degenerate throughout.
-        return n;
+        for i in 0..n {
+            if !conflict(i, (i + 1) % n) {
+                return;
+            }
+        }
+        return;
     }
     let dims = [0, 1].map(|k| (((hi[k] - lo[k]) / cell).floor() as usize + 1).min(4096));
     let cell_of =
         |p: f64, k: usize| (((p - lo[k]) / cell).floor().max(0.0) as usize).min(dims[k] - 1);
     let mut grid: crate::hash::FastMap<(usize, usize), Vec<u32>> = crate::hash::FastMap::default();
     let mut stamp = vec![usize::MAX; n];
-    let mut count = 0;
     for i in 0..n {
         let (a, b) = seg(i);
         let (x0, x1) = (cell_of(a[0].min(b[0]), 0), cell_of(a[0].max(b[0]), 0));
@@ -105,15 +135,14 @@ pub fn boundary_self_intersections(uv: &[[f64; 2]], loop_: &[u32]) -> usize {
                         continue;
                     }
                     stamp[j] = i;
-                    if segments_conflict(i, j, n, &seg) {
-                        count += 1;
+                    if segments_conflict(i, j, n, &seg) && !conflict(i, j) {
+                        return;
                     }
                 }
                 bucket.push(i as u32);
             }
         }
     }
-    count
 }
 
 /// Whether boundary edges `i` and `j` (j < i) intersect in a way a simple polygon forbids.

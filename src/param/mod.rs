@@ -460,11 +460,14 @@ pub fn flatten(
             }
             if can_split {
                 // An invalid map whose chart pinches is split at the pinch, where its boundary
-                // touches itself; any other chart along a short cut.
-                match r
-                    .is_none()
-                    .then(|| cut::pinch(surface, topo, &ch.face_surface))
-                {
+                // touches itself; one whose boundary crosses itself, between the two crossing
+                // edges (a cut elsewhere leaves them in one half, which stays invalid and is
+                // split again and again); any other chart along a short cut.
+                let seeds = r.is_none().then(|| {
+                    cut::pinch(surface, topo, &ch.face_surface)
+                        .or_else(|| boundary_crossing_faces(surface, ch))
+                });
+                match seeds {
                     Some(Some(seeds)) => segment::split_faces_between(
                         &geom,
                         &topo.twin,
@@ -586,6 +589,15 @@ pub fn flatten(
             added_charts: added,
         });
     }
+}
+
+/// The surface faces on the two boundary edges that cross in the chart's LSCM map, when
+/// they are two faces.
+fn boundary_crossing_faces(surface: &Surface, ch: &ChartMesh) -> Option<(u32, u32)> {
+    let map = first_map(surface, ch, Method::Lscm)?;
+    let (i, j) = validate::boundary_crossing(&map.uv, &ch.boundary)?;
+    let (a, b) = (ch.boundary_face(i)?, ch.boundary_face(j)?);
+    (a != b).then(|| (ch.face_surface[a as usize], ch.face_surface[b as usize]))
 }
 
 /// Scales a chart's UVs so their area equals the chart's 3D area (uniform texel density across

@@ -302,27 +302,34 @@ fn unwrap_to_glb_keeps_every_face_and_puts_uvs_in_the_unit_square() {
     }
 }
 
-#[test]
-fn a_chart_that_lscm_folds_is_caught_and_repaired() {
-    // A narrow helical ramp of 2.6 turns with a small pitch: intrinsically almost a flat
-    // annulus sector of 2.6 × 360°, so any conformal flattening laps over itself. Validation
-    // must catch it and repair must leave valid charts.
+/// A narrow helical ramp of `turns` turns with a small pitch, run in from a straight ramp
+/// `tail` long: intrinsically almost a flat annulus sector of `turns` × 360° with a strip on
+/// its tangent, so any conformal flattening of more than one turn laps over itself. Flattened
+/// as one chart, with splits of long bands for packing off (only repair splits): the repaired
+/// charts, after asserting that LSCM folds the whole.
+fn flatten_ramp(turns: f64, tail: f64) -> Flattened {
     let mut m = unfold::mesh::Mesh::default();
-    let turns = 2.6;
-    let n = 160;
+    let (n, pitch) = (160, 0.05);
+    let tail_steps = (tail * 4.0).ceil() as usize;
+    for i in 0..tail_steps {
+        let y = -tail * (1.0 - i as f64 / tail_steps as f64);
+        for w in [1.0, 1.3] {
+            m.positions.push([w, y, pitch * y]);
+        }
+    }
     for i in 0..=n {
         let t = i as f64 / n as f64 * turns * std::f64::consts::TAU;
         for w in [1.0, 1.3] {
-            m.positions.push([w * t.cos(), w * t.sin(), 0.05 * t]);
+            m.positions.push([w * t.cos(), w * t.sin(), pitch * t]);
         }
     }
-    for i in 0..n as u32 {
+    for i in 0..(m.positions.len() / 2 - 1) as u32 {
         let (a, b, c, d) = (2 * i, 2 * i + 1, 2 * i + 2, 2 * i + 3);
         m.faces.push([a, c, b]);
         m.faces.push([b, c, d]);
     }
     let asset = unfold::mesh::Asset {
-        path: "spiral.obj".into(),
+        path: "ramp.obj".into(),
         mesh: unfold::mesh::Mesh::from_triangles(m.positions, m.faces, ""),
         origin: unfold::mesh::Origin::Obj(Default::default()),
     };
@@ -347,19 +354,42 @@ fn a_chart_that_lscm_folds_is_caught_and_repaired() {
         &t,
         &one,
         &SegmentConfig::default(),
-        &Default::default(),
+        &param::ParamConfig {
+            sprawl_fill: 0.0,
+            ..Default::default()
+        },
     )
     .unwrap();
     assert!(flat.checks.iter().all(|c| c.is_valid()));
     assert!(flat.repaired_charts == 1 && flat.cut.charts.len() > 1);
     assert!(
-        flat.cut.charts.len() <= 8,
+        flat.method.iter().all(|&m| m == param::Method::Lscm),
+        "LSCM pieces, no fallback"
+    );
+    flat
+}
+
+#[test]
+fn a_chart_that_lscm_folds_is_caught_and_repaired() {
+    // Each piece can hold at most one turn: three pieces at least.
+    let flat = flatten_ramp(2.6, 0.0);
+    assert!(
+        flat.cut.charts.len() <= 5,
         "{} charts",
         flat.cut.charts.len()
     );
+}
+
+#[test]
+fn a_folding_chart_is_split_where_it_folds() {
+    // The fold is in the spiral at one end of a long chart: a split across the middle leaves
+    // it whole in one half, which folds again; one split between the edges that cross
+    // separates it.
+    let flat = flatten_ramp(1.4, 40.0);
     assert!(
-        flat.method.iter().all(|&m| m == param::Method::Lscm),
-        "LSCM pieces, no fallback"
+        flat.cut.charts.len() == 2,
+        "{} charts",
+        flat.cut.charts.len()
     );
 }
 
