@@ -167,9 +167,9 @@ impl Page {
         self.find_below(runs, step, &AtomicI32::new(i32::MAX), None)
     }
 
-    /// [`Page::find`] among origins whose footprint top (`y + runs.max_y()`) is at most `top`,
+    /// [`Page::find`] among origins whose footprint bottom (`y + runs.y0`) is at most `bottom`,
     /// read as the scan goes: searches of other orientations running alongside lower it when
-    /// they find a place, and a place above theirs can never win. Lowering `top` only cuts
+    /// they find a place, and a place above theirs can never win. Lowering `bottom` only cuts
     /// scans that could not have won, so the best place found over all of them is the same
     /// whatever the timing. `after`, when given, is an origin known to be taken or unfit, with
     /// every origin before it in scan order (lower, or as low and further left): the scan
@@ -178,7 +178,7 @@ impl Page {
         &self,
         runs: &Runs,
         step: i32,
-        top: &AtomicI32,
+        bottom: &AtomicI32,
         after: Option<(i32, i32)>,
     ) -> Option<(i32, i32)> {
         let (min_x, max_x) = (runs.min_x(), runs.max_x());
@@ -191,7 +191,7 @@ impl Page {
         let (x_lo, x_hi) = (up(-min_x), self.n - max_x);
         let y_lo = up((self.floor - runs.y0).max(-runs.y0));
         let y_hi = self.n - runs.max_y();
-        let limit = || y_hi.min(top.load(Ordering::Relaxed).saturating_sub(runs.max_y()));
+        let limit = || y_hi.min(bottom.load(Ordering::Relaxed).saturating_sub(runs.y0));
         // Chart rows by their longest run, longest first: the cheap gap test fails fastest there.
         let mut widest: Vec<(i32, i32)> = runs
             .rows
