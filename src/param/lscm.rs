@@ -50,7 +50,27 @@ pub fn lscm(
         return Ok(uv);
     }
     let m = nfree as usize;
-    let mut trip: Vec<Triplet<usize, usize, f64>> = Vec::with_capacity(faces.len() * 21);
+    // The energy is the Dirichlet energy of u and of v less twice the map's signed area, and
+    // the signed area of a piecewise-linear map is a sum over boundary edges: every u-v
+    // coupling across an inner edge cancels between its two triangles (and a vertex's own u-v
+    // term within each). Leaving them out of the matrix makes it two Laplacians joined only
+    // along the boundary, which factorises with far less fill than the full 2×2-block pattern.
+    let mut rim: crate::hash::FastMap<(u32, u32), ()> = crate::hash::FastMap::default();
+    for (k, &a) in boundary.iter().enumerate() {
+        let b = boundary[(k + 1) % boundary.len()];
+        rim.insert((a.min(b), a.max(b)), ());
+    }
+    let mut on_rim = vec![false; n];
+    for &v in boundary {
+        on_rim[v as usize] = true;
+    }
+    let couples = |a: u32, b: u32| {
+        a != b
+            && on_rim[a as usize]
+            && on_rim[b as usize]
+            && rim.contains_key(&(a.min(b), a.max(b)))
+    };
+    let mut trip: Vec<Triplet<usize, usize, f64>> = Vec::with_capacity(faces.len() * 12);
     let mut rhs = vec![0.0f64; 2 * m];
     for f in faces {
         let p = f.map(|v| positions[v as usize]);
@@ -111,6 +131,9 @@ pub fn lscm(
             let gi = col(vi, ci);
             for j in 0..6 {
                 let (vj, cj) = vars[j];
+                if ci != cj && !couples(vi, vj) {
+                    continue;
+                }
                 if free[vj as usize] == u32::MAX {
                     rhs[gi] -= local[i][j] * pin_value(vj, cj);
                 } else {
