@@ -144,7 +144,7 @@ pub fn main() -> ExitCode {
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("unfold: error: {e:#}");
+            eprintln!("unfold: error: {}", unfold::report::error_chain(e.chain()));
             ExitCode::from(1)
         }
     }

@@ -427,3 +427,59 @@ document.querySelectorAll('#assets th').forEach((th, col) => th.addEventListener
         version = esc(&r.unfold_version),
     )
 }
+
+/// An error and its causes on one line, `outer: cause: ...`. A cause whose text the message
+/// already ends with is left out: errors that name their cause in their own message (ours do,
+/// so a bare `to_string` says everything) would otherwise repeat it.
+pub fn error_chain<'a>(
+    chain: impl IntoIterator<Item = &'a (dyn std::error::Error + 'static)>,
+) -> String {
+    let mut out = String::new();
+    for e in chain {
+        let s = e.to_string();
+        if out.is_empty() {
+            out = s;
+        } else if !out.ends_with(&s) {
+            out.push_str(": ");
+            out.push_str(&s);
+        }
+    }
+    out
+}
+
+/// The causes of `e`, itself first.
+pub fn causes<'a>(
+    e: &'a (dyn std::error::Error + 'static),
+) -> impl Iterator<Item = &'a (dyn std::error::Error + 'static)> {
+    std::iter::successors(Some(e), |e| e.source())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[derive(Debug, thiserror::Error)]
+    #[error("a.obj: {source}")]
+    struct Named {
+        source: std::io::Error,
+    }
+
+    #[derive(Debug, thiserror::Error)]
+    #[error("while loading")]
+    struct Outer {
+        #[source]
+        inner: Named,
+    }
+
+    #[test]
+    fn a_cause_is_said_once() {
+        let io = || std::io::Error::new(std::io::ErrorKind::NotFound, "gone");
+        // Named says its cause itself; Outer does not.
+        let e = Named { source: io() };
+        assert_eq!(error_chain(causes(&e)), "a.obj: gone");
+        let e = Outer {
+            inner: Named { source: io() },
+        };
+        assert_eq!(error_chain(causes(&e)), "while loading: a.obj: gone");
+    }
+}

@@ -355,15 +355,8 @@ fn process(
     input: std::io::Result<Vec<u8>>,
     stage_done: &dyn Fn(Stage),
 ) -> Result<(Vec<String>, UnwrapSummary), String> {
-    let chain = |e: &dyn std::error::Error| {
-        let mut s = e.to_string();
-        let mut src = e.source();
-        while let Some(c) = src {
-            s.push_str(": ");
-            s.push_str(&c.to_string());
-            src = c.source();
-        }
-        s
+    let chain = |e: &(dyn std::error::Error + 'static)| {
+        crate::report::error_chain(crate::report::causes(e))
     };
     let bytes = input.map_err(|e| chain(&mesh::MeshError::io(&asset.input, e)))?;
     let loaded = mesh::load_bytes(&asset.input, &bytes).map_err(|e| chain(&e))?;

@@ -39,6 +39,7 @@ fn write(dir: &Path, name: &str, bytes: impl AsRef<[u8]>) -> std::path::PathBuf 
 fn missing_file() {
     let e = inspect_fails(Path::new("/nonexistent/nothing-here.obj"));
     assert!(e.contains("No such file"), "{e}");
+    assert_eq!(e.matches("No such file").count(), 1, "reason repeated: {e}");
 }
 
 #[test]

@@ -142,6 +142,7 @@ fn a_broken_asset_fails_alone_and_is_named() {
                 e.contains(&format!("{name}.obj")),
                 "error names the file: {e}"
             );
+            assert!(e.matches("os error").count() <= 1, "cause repeated: {e}");
             assert!(!out.join(format!("{name}.obj")).exists());
         }
     }
