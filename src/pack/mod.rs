@@ -28,8 +28,9 @@ pub enum Rotate {
     /// Quarter turns of the flattened chart.
     Quarter,
     /// Quarter turns of the chart's minimum-area bounding rectangle: any-angle pre-rotation,
-    /// then the best of four. (Eighth turns as well measured 1–2 points of utilization more
-    /// at twice the packing time.)
+    /// then the best of four; a chart none of them finds room for tries 28 finer turns
+    /// ([`RESCUE_TURNS`]) before the packing gives up on it. (Eighth turns for every chart
+    /// measured below quarter turns with the bottom-left search, at twice the time.)
     Any,
 }
 
@@ -327,6 +328,9 @@ struct Packer<'a> {
     pages_max: usize,
     cfg: &'a PackConfig,
     oriented: Vec<Option<Vec<Oriented>>>,
+    /// Per chart, its finer turns at this scale (see [`RESCUE_TURNS`]), made the first time
+    /// its quarter turns find no place.
+    finer: Vec<Option<Vec<Oriented>>>,
     keep: bool,
     order: Vec<usize>,
     saved: Vec<Layout>,
@@ -350,6 +354,7 @@ impl<'a> Packer<'a> {
             pages_max,
             cfg,
             oriented: (0..shapes.len()).map(|_| None).collect(),
+            finer: (0..shapes.len()).map(|_| None).collect(),
             keep,
             order: Vec::new(),
             saved: Vec::new(),
@@ -409,6 +414,33 @@ impl<'a> Packer<'a> {
             let mut placed = pages.iter().enumerate().find_map(|(p, page)| {
                 best_spot(page, mine, step, &tried[p]).map(|(x, y, k)| (p, x, y, k))
             });
+            let quarter = mine.len();
+            if placed.is_none() && cfg.rotate == Rotate::Any && quarter == 4 {
+                // A chart no quarter turn finds room for tries finer turns before the packing
+                // gives up on it (or opens a page): a packing fails on one chart, mid-order,
+                // with room left in pieces a slightly turned chart often fits. Only failing
+                // charts pay for them, once per scale.
+                let finer = self.finer[c].get_or_insert_with(|| {
+                    let base = self.turns[c][0];
+                    let (shape, scale) = (&self.shapes[c], self.scale);
+                    (0..RESCUE_TURNS)
+                        .filter(|k| k % (RESCUE_TURNS / 4) != 0)
+                        .collect::<Vec<usize>>()
+                        .par_iter()
+                        .map(|&k| {
+                            let a = base + k as f64 * std::f64::consts::TAU / RESCUE_TURNS as f64;
+                            orient(shape, a, scale, cfg)
+                        })
+                        .collect()
+                });
+                placed = pages.iter().enumerate().find_map(|(p, page)| {
+                    best_spot(page, finer, step, &tried[p]).map(|(x, y, k)| (p, x, y, quarter + k))
+                });
+            }
+            let chosen = |k: usize| match k.checked_sub(quarter) {
+                None => &mine[k],
+                Some(f) => &self.finer[c].as_deref().unwrap_or_default()[f],
+            };
             if placed.is_none() && pages.len() < self.pages_max {
                 let page = Page::new(cfg.resolution);
                 tried.push(FastMap::default());
@@ -418,8 +450,8 @@ impl<'a> Packer<'a> {
             }
             self.placed += 1;
             let (p, x, y, k) = placed.ok_or(c)?;
-            pages[p].insert(&mine[k].store, x, y);
-            tried[p].insert(mine[k].test.clone(), (x, y));
+            pages[p].insert(&chosen(k).store, x, y);
+            tried[p].insert(chosen(k).test.clone(), (x, y));
             spots[c] = Some(Spot {
                 page: p,
                 x,
@@ -441,8 +473,15 @@ impl<'a> Packer<'a> {
         let chosen = self
             .oriented
             .into_iter()
+            .zip(self.finer)
             .zip(&spots)
-            .filter_map(|(o, s)| o.map(|mut o| o.swap_remove(s.turn)))
+            .filter_map(|((o, finer), s)| {
+                let mut o = o?;
+                match s.turn.checked_sub(o.len()) {
+                    None => Some(o.swap_remove(s.turn)),
+                    Some(f) => finer.map(|mut t| t.swap_remove(f)),
+                }
+            })
             .collect();
         (chosen, spots)
     }
@@ -601,6 +640,13 @@ const ATTEMPT_STEP: f64 = 1.004;
 /// on the corpus's meshes (12-75 charts, attempts failing a third to halfway through), a few
 /// on DamagedHelmet's 930 charts.
 const ATTEMPT_CHARTS: usize = 64;
+
+/// Turns a whole circle is divided into for a chart that finds no place in its quarter turns
+/// (with `rotate = "any"`); the quarter turns among them are not tried again. Measured on the
+/// corpus's meshes at 512², 1024² and 2048² against none: utilization +0.9 points on average
+/// at 32 (20 of 24 packings higher, 1 lower; a prototype measured +0.55 at 16, +1.05 at 64,
+/// +1.26 at 128); pack stage at 32: bunny 253 -> 275 ms, cow 372 -> 502, teapot 263 -> 357.
+const RESCUE_TURNS: usize = 32;
 
 /// Moves chart `c` halfway to the front of `order`.
 fn promote(order: &mut Vec<usize>, c: usize) {
@@ -896,6 +942,29 @@ pub(crate) mod tests {
             failures >= 3 && resumed >= 3,
             "{failures} failures, {resumed} resumed"
         );
+    }
+
+    #[test]
+    fn a_chart_no_quarter_turn_fits_goes_in_turned_finer() {
+        // At a fixed density a 80×4-texel strip is longer than the 64² page is wide, and its
+        // minimum rectangle is itself: only a diagonal turn fits it.
+        let owned = vec![rect(80.0, 4.0)];
+        let cfg = |rotate| PackConfig {
+            resolution: 64,
+            rotate,
+            texels_per_unit: Some(1.0),
+            ..PackConfig::default()
+        };
+        assert!(matches!(
+            pack(&shapes(&owned), &cfg(Rotate::Quarter)),
+            Err(PackError::ChartTooLarge { .. })
+        ));
+        let a = pack(&shapes(&owned), &cfg(Rotate::Any)).unwrap();
+        check(&owned, &a, &cfg(Rotate::Any));
+        let turn = a.placements[0]
+            .angle
+            .rem_euclid(std::f64::consts::FRAC_PI_2);
+        assert!(turn > 0.1 && turn < 1.47, "turned {turn}");
     }
 
     #[test]
