@@ -158,7 +158,9 @@ impl Config {
         if self.pack.attempts > MAX_PACK_ATTEMPTS {
             return Err(invalid(
                 "pack.attempts",
-                "must be at most 1000 (each attempt can cost up to one more packing of every chart)",
+                &format!(
+                    "must be at most {MAX_PACK_ATTEMPTS} (each attempt can cost up to one more packing of every chart)"
+                ),
             ));
         }
         Ok(())

@@ -55,20 +55,18 @@ pub fn lscm(
     // coupling across an inner edge cancels between its two triangles (and a vertex's own u-v
     // term within each). Leaving them out of the matrix makes it two Laplacians joined only
     // along the boundary, which factorises with far less fill than the full 2×2-block pattern.
-    let mut rim: crate::hash::FastMap<(u32, u32), ()> = crate::hash::FastMap::default();
-    for (k, &a) in boundary.iter().enumerate() {
-        let b = boundary[(k + 1) % boundary.len()];
-        rim.insert((a.min(b), a.max(b)), ());
-    }
+    let rim: crate::hash::FastSet<(u32, u32)> = (0..boundary.len())
+        .map(|k| {
+            let (a, b) = (boundary[k], boundary[(k + 1) % boundary.len()]);
+            (a.min(b), a.max(b))
+        })
+        .collect();
     let mut on_rim = vec![false; n];
     for &v in boundary {
         on_rim[v as usize] = true;
     }
     let couples = |a: u32, b: u32| {
-        a != b
-            && on_rim[a as usize]
-            && on_rim[b as usize]
-            && rim.contains_key(&(a.min(b), a.max(b)))
+        a != b && on_rim[a as usize] && on_rim[b as usize] && rim.contains(&(a.min(b), a.max(b)))
     };
     let mut trip: Vec<Triplet<usize, usize, f64>> = Vec::with_capacity(faces.len() * 12);
     let mut rhs = vec![0.0f64; 2 * m];
