@@ -414,40 +414,35 @@ impl<'a> Packer<'a> {
             let mut placed = pages.iter().enumerate().find_map(|(p, page)| {
                 best_spot(page, mine, step, &tried[p]).map(|(x, y, k)| (p, x, y, k))
             });
+            // A chart no quarter turn finds room for tries finer turns before the packing
+            // gives up on it (or on the page): a packing fails on one chart, mid-order, with
+            // room left in pieces a slightly turned chart often fits. Only failing charts pay
+            // for them, once per scale.
             let quarter = mine.len();
-            if placed.is_none() && cfg.rotate == Rotate::Any && quarter == 4 {
-                // A chart no quarter turn finds room for tries finer turns before the packing
-                // gives up on it (or opens a page): a packing fails on one chart, mid-order,
-                // with room left in pieces a slightly turned chart often fits. Only failing
-                // charts pay for them, once per scale.
-                let finer = self.finer[c].get_or_insert_with(|| {
-                    let base = self.turns[c][0];
-                    let (shape, scale) = (&self.shapes[c], self.scale);
-                    (0..RESCUE_TURNS)
-                        .filter(|k| k % (RESCUE_TURNS / 4) != 0)
-                        .collect::<Vec<usize>>()
-                        .par_iter()
-                        .map(|&k| {
-                            let a = base + k as f64 * std::f64::consts::TAU / RESCUE_TURNS as f64;
-                            orient(shape, a, scale, cfg)
-                        })
-                        .collect()
-                });
+            let rescue = cfg.rotate == Rotate::Any && quarter == 4;
+            let (shape, base, scale) = (&self.shapes[c], self.turns[c][0], self.scale);
+            let finer = &mut self.finer[c];
+            if placed.is_none() && rescue {
+                let finer = finer.get_or_insert_with(|| finer_turns(shape, base, scale, cfg));
                 placed = pages.iter().enumerate().find_map(|(p, page)| {
                     best_spot(page, finer, step, &tried[p]).map(|(x, y, k)| (p, x, y, quarter + k))
                 });
             }
-            let chosen = |k: usize| match k.checked_sub(quarter) {
-                None => &mine[k],
-                Some(f) => &self.finer[c].as_deref().unwrap_or_default()[f],
-            };
             if placed.is_none() && pages.len() < self.pages_max {
-                let page = Page::new(cfg.resolution);
+                let (p, page) = (pages.len(), Page::new(cfg.resolution));
                 tried.push(FastMap::default());
-                placed = best_spot(&page, mine, step, &tried[pages.len()])
-                    .map(|(x, y, k)| (pages.len(), x, y, k));
+                placed = best_spot(&page, mine, step, &tried[p]).map(|(x, y, k)| (p, x, y, k));
+                if placed.is_none() && rescue {
+                    let finer = finer.get_or_insert_with(|| finer_turns(shape, base, scale, cfg));
+                    placed = best_spot(&page, finer, step, &tried[p])
+                        .map(|(x, y, k)| (p, x, y, quarter + k));
+                }
                 pages.push(page);
             }
+            let chosen = |k: usize| match k.checked_sub(quarter) {
+                None => &mine[k],
+                Some(f) => &finer.as_deref().unwrap_or_default()[f],
+            };
             self.placed += 1;
             let (p, x, y, k) = placed.ok_or(c)?;
             pages[p].insert(&chosen(k).store, x, y);
@@ -647,6 +642,20 @@ const ATTEMPT_CHARTS: usize = 64;
 /// at 32 (20 of 24 packings higher, 1 lower; a prototype measured +0.55 at 16, +1.05 at 64,
 /// +1.26 at 128); pack stage at 32: bunny 253 -> 275 ms, cow 372 -> 502, teapot 263 -> 357.
 const RESCUE_TURNS: usize = 32;
+
+/// A chart's [`RESCUE_TURNS`] turns from `base` (its first quarter turn), less the quarter
+/// turns themselves.
+fn finer_turns(shape: &ChartShape, base: f64, scale: f64, cfg: &PackConfig) -> Vec<Oriented> {
+    (0..RESCUE_TURNS)
+        .filter(|k| k % (RESCUE_TURNS / 4) != 0)
+        .collect::<Vec<usize>>()
+        .par_iter()
+        .map(|&k| {
+            let a = base + k as f64 * std::f64::consts::TAU / RESCUE_TURNS as f64;
+            orient(shape, a, scale, cfg)
+        })
+        .collect()
+}
 
 /// Moves chart `c` halfway to the front of `order`.
 fn promote(order: &mut Vec<usize>, c: usize) {
@@ -965,6 +974,15 @@ pub(crate) mod tests {
             .angle
             .rem_euclid(std::f64::consts::FRAC_PI_2);
         assert!(turn > 0.1 && turn < 1.47, "turned {turn}");
+        // The same on a page of its own, when the first is full.
+        let owned = vec![rect(60.0, 60.0), rect(80.0, 4.0)];
+        let cfg = PackConfig {
+            max_atlases: 2,
+            ..cfg(Rotate::Any)
+        };
+        let a = pack(&shapes(&owned), &cfg).unwrap();
+        check(&owned, &a, &cfg);
+        assert_eq!((a.pages, a.placements[1].page), (2, 1));
     }
 
     #[test]
