@@ -58,33 +58,50 @@ impl Runs {
     }
 
     /// Chebyshev dilation by `p` texels: every texel within `p` of the footprint, the texels a
-    /// neighbour must leave empty.
+    /// neighbour must leave empty. Done on a bitmap: each row's runs widened by `p`, then every
+    /// output row the OR of the `2p + 1` widened rows around it (sorting and merging runs row
+    /// by row cost more than the rasterising, on every chart orientation the packer tries).
     pub fn dilate(&self, p: u32) -> Runs {
         let p = p as i32;
         if p == 0 {
             return self.clone();
         }
-        let wide: Vec<Vec<(i32, i32)>> = self
-            .rows
-            .iter()
-            .map(|r| merge(r.iter().map(|&(a, b)| (a - p, b + p)).collect()))
-            .collect();
-        let n = wide.len() as i32;
-        let rows = (-p..n + p)
-            .map(|r| {
-                let lo = (r - p).max(0);
-                let hi = (r + p).min(n - 1);
-                merge(
-                    (lo..=hi)
-                        .flat_map(|k| wide[k as usize].iter().copied())
-                        .collect(),
-                )
-            })
-            .collect();
-        Runs {
-            y0: self.y0 - p,
-            rows,
+        let n = self.rows.len();
+        let (x_lo, x_hi) = (self.min_x(), self.max_x());
+        if x_lo > x_hi {
+            return Runs {
+                y0: self.y0 - p,
+                rows: vec![Vec::new(); n + 2 * p as usize],
+            };
         }
+        let (x_lo, x_hi) = (x_lo - p, x_hi + p);
+        let words = ((x_hi - x_lo) as usize).div_ceil(64);
+        let mut wide = vec![0u64; words * n];
+        for (k, row) in self.rows.iter().enumerate() {
+            let bits = &mut wide[k * words..(k + 1) * words];
+            for &(a, b) in row {
+                set_range(bits, (a - p - x_lo) as usize, (b + p - x_lo) as usize);
+            }
+        }
+        let out_rows = n + 2 * p as usize;
+        let mut canvas = Canvas {
+            lo: [x_lo, self.y0 - p],
+            words,
+            rows: out_rows,
+            bits: vec![0; words * out_rows],
+        };
+        // Source row k lands on output rows k ..= k + 2p.
+        for r in 0..out_rows {
+            let lo = r.saturating_sub(2 * p as usize);
+            let hi = r.min(n - 1);
+            let out = &mut canvas.bits[r * words..(r + 1) * words];
+            for k in lo..=hi {
+                for (o, &w) in out.iter_mut().zip(&wide[k * words..(k + 1) * words]) {
+                    *o |= w;
+                }
+            }
+        }
+        canvas.into_runs()
     }
 
     /// Rounds the footprint out to whole `b`×`b` blocks of the chart-local frame (which the
@@ -409,6 +426,48 @@ mod tests {
         let d = r.dilate(2);
         assert_eq!(d.area(), 25);
         assert_eq!((d.min_x(), d.max_x(), d.y0, d.max_y()), (-2, 3, -2, 3));
+    }
+
+    #[test]
+    fn dilation_holds_exactly_the_texels_within_p() {
+        let mut r = crate::pack::tests::rng(11);
+        for case in 0..40 {
+            let rows: Vec<Vec<(i32, i32)>> = (0..1 + (r() * 12.0) as usize)
+                .map(|_| {
+                    let mut row = Vec::new();
+                    let mut x = -70 + (r() * 20.0) as i32;
+                    while r() < 0.7 && x < 90 {
+                        let len = 1 + (r() * 9.0) as i32;
+                        row.push((x, x + len));
+                        x += len + 1 + (r() * 30.0) as i32;
+                    }
+                    row
+                })
+                .collect();
+            let src = Runs {
+                y0: (r() * 10.0) as i32 - 5,
+                rows,
+            };
+            let have: std::collections::HashSet<(i32, i32)> = texels(&src).into_iter().collect();
+            for p in 1..4u32 {
+                let d = src.dilate(p);
+                let got: std::collections::HashSet<(i32, i32)> = texels(&d).into_iter().collect();
+                let q = p as i32;
+                let mut want = std::collections::HashSet::new();
+                for &(x, y) in &have {
+                    for dy in -q..=q {
+                        for dx in -q..=q {
+                            want.insert((x + dx, y + dy));
+                        }
+                    }
+                }
+                assert_eq!(got, want, "case {case}, p {p}");
+                // Runs stay sorted, disjoint and apart (the packer's search relies on it).
+                for row in &d.rows {
+                    assert!(row.windows(2).all(|w| w[0].1 < w[1].0));
+                }
+            }
+        }
     }
 
     #[test]
