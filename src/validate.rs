@@ -397,7 +397,7 @@ pub fn atlas_raster(
     resolution: u32,
     padding: u32,
 ) -> RasterCheck {
-    use crate::pack::raster::{REACH, rasterize};
+    use crate::pack::raster::{REACH, Runs, rasterize};
     let n = resolution as i64;
     let pages = tris
         .iter()
@@ -424,24 +424,31 @@ pub fn atlas_raster(
         let c = fs.iter().flat_map(|&f| tris[f]).fold(0.0, |s, p| s + p[0]);
         ((c / (3 * fs.len()).max(1) as f64).floor().max(0.0) as i64).min(pages - 1)
     };
-    let mut footprints = Vec::with_capacity(charts);
-    for (c, fs) in members.iter().enumerate() {
-        let page = page_of(fs);
-        let base = (page * n * n) as usize;
-        let own = rasterize(fs.iter().map(|&f| texel(&tris[f], page)), 0.0);
-        for_texels(&own, n, base, |i| touched[i] = true);
-        let reach = rasterize(fs.iter().map(|&f| texel(&tris[f], page)), REACH);
-        for_texels(&reach, n, base, |i| {
+    // Footprints rasterised in parallel (most of the cost), labelled in chart order.
+    use rayon::prelude::*;
+    let footprints: Vec<(usize, Runs, Runs, Runs)> = members
+        .par_iter()
+        .map(|fs| {
+            let page = page_of(fs);
+            let base = (page * n * n) as usize;
+            let own = rasterize(fs.iter().map(|&f| texel(&tris[f], page)), 0.0);
+            let reach = rasterize(fs.iter().map(|&f| texel(&tris[f], page)), REACH);
+            let padded = reach.dilate(padding);
+            (base, own, reach, padded)
+        })
+        .collect();
+    for (c, (base, own, reach, _)) in footprints.iter().enumerate() {
+        for_texels(own, n, *base, |i| touched[i] = true);
+        for_texels(reach, n, *base, |i| {
             let l = label[i];
             if l != u32::MAX && l != c as u32 {
                 pairs.insert((l.min(c as u32), l.max(c as u32)));
             }
             label[i] = c as u32;
         });
-        footprints.push((reach, base));
     }
-    for (c, (reach, base)) in footprints.iter().enumerate() {
-        for_texels(&reach.dilate(padding), n, *base, |i| {
+    for (c, (base, _, _, padded)) in footprints.iter().enumerate() {
+        for_texels(padded, n, *base, |i| {
             let l = label[i];
             if l != u32::MAX && l != c as u32 {
                 pairs.insert((l.min(c as u32), l.max(c as u32)));

@@ -260,16 +260,22 @@ pub fn unwrap_observed(
         .iter()
         .map(|&fi| chart_of_face[fi as usize])
         .collect();
-    let distortion = metrics::distortion(&xyz, &tuv, &fchart);
     // Verify what is written: the packer guarantees these, this proves it on every output.
-    let overlaps = crate::validate::overlapping_pairs(&tuv);
+    // The three checks are independent; run side by side they cost the slowest one.
+    let ((distortion, overlaps), raster) = rayon::join(
+        || {
+            rayon::join(
+                || metrics::distortion(&xyz, &tuv, &fchart),
+                || crate::validate::overlapping_pairs(&tuv),
+            )
+        },
+        || crate::validate::atlas_raster(&tuv, &fchart, cfg.pack.resolution, cfg.pack.padding),
+    );
     let pages = atlas.pages as f32;
     let out_of_bounds = uv
         .iter()
         .filter(|t| !(0.0..=pages).contains(&t[0]) || !(0.0..=1.0).contains(&t[1]))
         .count();
-    let raster =
-        crate::validate::atlas_raster(&tuv, &fchart, cfg.pack.resolution, cfg.pack.padding);
     if overlaps > 0
         || out_of_bounds > 0
         || distortion.flipped_faces > 0
