@@ -376,14 +376,20 @@ pub fn flatten(
         labels = cut::connected_charts(&topo.twin, &labels);
         // Charts a previous round already flattened (same faces, hence the same cut) are
         // not solved again: repair rounds only pay for the pieces they changed.
-        let results: Vec<Option<Attempt>> = c
+        // An invalid map's crossing, where repair will split it, is found from the map at
+        // hand rather than by solving the chart again.
+        let (results, crossings): (Vec<Option<Attempt>>, Vec<Option<FacePair>>) = c
             .charts
             .par_iter()
             .map(|ch| match cache.get(&ch.face_surface) {
-                Some(a) => a.clone(),
-                None => attempt(surface, ch, Method::Lscm, cfg).filter(|a| a.check.is_valid()),
+                Some(a) => (a.clone(), None),
+                None => match attempt(surface, ch, Method::Lscm, cfg) {
+                    Some(a) if a.check.is_valid() => (Some(a), None),
+                    Some(a) => (None, crossing_faces(ch, &a.uv)),
+                    None => (None, None),
+                },
             })
-            .collect();
+            .unzip();
         for (ch, r) in c.charts.iter().zip(&results) {
             cache
                 .entry(ch.face_surface.clone())
@@ -465,6 +471,7 @@ pub fn flatten(
                 // split again and again); any other chart along a short cut.
                 let seeds = r.is_none().then(|| {
                     cut::pinch(surface, topo, &ch.face_surface)
+                        .or(crossings[ci])
                         .or_else(|| boundary_crossing_faces(surface, ch))
                 });
                 match seeds {
@@ -594,8 +601,16 @@ pub fn flatten(
 /// The surface faces on the two boundary edges that cross in the chart's LSCM map, when
 /// they are two faces.
 fn boundary_crossing_faces(surface: &Surface, ch: &ChartMesh) -> Option<(u32, u32)> {
-    let map = first_map(surface, ch, Method::Lscm)?;
-    let (i, j) = validate::boundary_crossing(&map.uv, &ch.boundary)?;
+    crossing_faces(ch, &first_map(surface, ch, Method::Lscm)?.uv)
+}
+
+/// Two surface faces.
+type FacePair = (u32, u32);
+
+/// The surface faces on the two boundary edges that cross in the chart's map `uv`, when they
+/// are two faces.
+fn crossing_faces(ch: &ChartMesh, uv: &[[f64; 2]]) -> Option<FacePair> {
+    let (i, j) = validate::boundary_crossing(uv, &ch.boundary)?;
     let (a, b) = (ch.boundary_face(i)?, ch.boundary_face(j)?);
     (a != b).then(|| (ch.face_surface[a as usize], ch.face_surface[b as usize]))
 }
