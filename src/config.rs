@@ -119,6 +119,13 @@ impl Config {
                 return Err(invalid(key, "must be between 0 and 1"));
             }
         }
+        let l = self.param.max_chart_length;
+        if !(l.is_finite() && l >= 0.0) {
+            return Err(invalid(
+                "param.max_chart_length",
+                "must be 0 (off) or a positive multiple of the surface's square side",
+            ));
+        }
         if self.param.slit_conformal.is_nan() {
             return Err(invalid(
                 "param.slit_conformal",
@@ -398,6 +405,7 @@ mod tests {
             ("angle_area_weight", "1.5"),
             ("sprawl_fill", "-0.1"),
             ("sprawl_share", "2"),
+            ("max_chart_length", "-1"),
         ] {
             let e = err(&format!("[param]\n{key} = {bad}\n"));
             assert!(e.contains(&format!("param.{key}")), "{e}");

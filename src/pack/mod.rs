@@ -697,12 +697,18 @@ fn hull(points: &[[f64; 2]]) -> Vec<[f64; 2]> {
 
 /// Area of the minimum-area bounding rectangle of `uv`.
 pub fn min_rect_area(uv: &[[f64; 2]]) -> f64 {
+    let (w, h) = min_rect(uv);
+    w * h
+}
+
+/// The sides of the points' minimum-area bounding rectangle, longer first.
+pub fn min_rect(uv: &[[f64; 2]]) -> (f64, f64) {
     let h = hull(uv);
     if h.len() < 3 {
-        return 0.0;
+        return (0.0, 0.0);
     }
     let (w, hh) = extent(&h, min_rect_angle(&h));
-    w * hh
+    (w.max(hh), w.min(hh))
 }
 
 /// The rotation angle giving the minimum-area bounding rectangle (an edge of the hull lies on

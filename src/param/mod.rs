@@ -3,8 +3,9 @@
 //!
 //! Each chart is flattened with [`lscm`]; [`crate::validate`] checks the result, and a valid map
 //! is refined by the distortion energy ([`refine`]). A chart that flips, whose boundary crosses
-//! itself, whose refined map is stretched beyond `max_chart_stretch`, or which sprawls over a
-//! large, mostly empty bounding rectangle (`sprawl_fill`) is split in two along a short cut
+//! itself, whose refined map is stretched beyond `max_chart_stretch`, which sprawls over a
+//! large, mostly empty bounding rectangle (`sprawl_fill`) or is longer than a page would be
+//! wide (`max_chart_length`) is split in two along a short cut
 //! ([`crate::segment::split_chart`]) and its halves are flattened again, up to
 //! [`MAX_SPLIT_DEPTH`] times; a piece still invalid then gets the [`convex`] mean-value map,
 //! which is bijective by construction. Repair therefore adds at most a few charts per bad
@@ -37,6 +38,12 @@ use refine::Refiner;
 /// anyway does not pay for the rest.
 const DECIDE_ITERATIONS: u32 = 10;
 
+/// The aspect (long side over short side of the minimum rectangle) above which a chart too
+/// long for the page is halved: a rectangle of aspect a cut across its length stacks into
+/// one of aspect 4/a, squarer than the whole only when a > 2. A squatter chart too long for
+/// the page (a single chart of a 1.5:1 plane) gains nothing from a seam.
+const LENGTH_ASPECT: f64 = 2.0;
+
 /// How many times a chart may be halved before the convex fallback takes over.
 pub const MAX_SPLIT_DEPTH: u32 = 6;
 
@@ -58,6 +65,11 @@ pub struct ParamConfig {
     pub sprawl_fill: f64,
     /// The rectangle's area, as a fraction of the surface's, above which `sprawl_fill` applies.
     pub sprawl_share: f64,
+    /// A chart whose minimum bounding rectangle is longer than this many times the side of a
+    /// square of the whole surface's area, and more than twice as long as wide, is split: at
+    /// 1.12 that square grown to 80 % utilization, so a longer chart (a strip off a pole, a
+    /// cable, a pipe) fits such a page only diagonally or at a lower density. 0 turns it off.
+    pub max_chart_length: f64,
     /// ε of the distortion energy (eq. 9 of the seed paper): 1 weighs only angle
     /// preservation, 0 only area preservation.
     pub angle_area_weight: f64,
@@ -78,6 +90,7 @@ impl Default for ParamConfig {
             max_chart_conformal: 0.0,
             sprawl_fill: 0.4,
             sprawl_share: 0.02,
+            max_chart_length: 1.12,
             angle_area_weight: 0.98,
             refine_iterations: 20,
             slit_conformal: 0.005,
@@ -206,6 +219,8 @@ struct Attempt {
     /// Area of the finished map's minimum bounding rectangle (the map is scaled to the
     /// chart's 3D area, so it compares with surface areas).
     rect_area: f64,
+    /// That rectangle's sides, longer first.
+    rect_sides: (f64, f64),
     /// The refinement set up for the chart (LSCM maps), for the finishing iterations.
     refiner: Option<Arc<Refiner>>,
 }
@@ -273,7 +288,7 @@ fn refined(
         check,
         distortion: first,
     } = first;
-    let mut rect_area = 0.0;
+    let (mut rect_area, mut rect_sides) = (0.0, (0.0, 0.0));
     let mut refiner = None;
     let (stretch, conformal) = if check.is_valid() {
         if method == Method::Lscm {
@@ -287,7 +302,8 @@ fn refined(
                 refiner.as_deref(),
             );
         }
-        rect_area = crate::pack::min_rect_area(&uv);
+        rect_sides = crate::pack::min_rect(&uv);
+        rect_area = rect_sides.0 * rect_sides.1;
         stretch_and_conformal(surface, chart, &uv)
     } else {
         (f64::INFINITY, f64::INFINITY)
@@ -299,6 +315,7 @@ fn refined(
         conformal,
         first,
         rect_area,
+        rect_sides,
         refiner,
     }
 }
@@ -364,6 +381,15 @@ pub fn flatten(
     let sprawls = |a: &Attempt, area: f64| {
         a.rect_area > cfg.sprawl_share * total_area && area < cfg.sprawl_fill * a.rect_area
     };
+    // A chart too long for the page (see `max_chart_length`) is split like a sprawling one:
+    // its shape, not its map, is what the packer cannot use.
+    let too_long = |a: &Attempt| {
+        let (long, short) = a.rect_sides;
+        cfg.max_chart_length > 0.0
+            && long > cfg.max_chart_length * total_area.sqrt()
+            && long > LENGTH_ASPECT * short
+    };
+    let sprawls = |a: &Attempt, area: f64| sprawls(a, area) || too_long(a);
     let needs_split = |a: &Attempt, area: f64| {
         a.stretch > limit || a.conformal > conformal_limit || sprawls(a, area)
     };

@@ -356,6 +356,7 @@ fn flatten_ramp(turns: f64, tail: f64) -> Flattened {
         &SegmentConfig::default(),
         &param::ParamConfig {
             sprawl_fill: 0.0,
+            max_chart_length: 0.0,
             ..Default::default()
         },
     )
@@ -553,6 +554,50 @@ fn a_sprawling_ring_is_split_so_the_atlas_fills_better() {
         split.utilization,
         whole.utilization
     );
+}
+
+#[test]
+fn a_strip_longer_than_the_page_is_wide_is_cut_into_pieces_that_stack() {
+    // A flat 40:1 strip (a cable's or a pole's chart): one chart, which in a square atlas
+    // covers at most a fortieth of it. Cut into pieces no longer than the page is wide, the
+    // pieces stack; without the rule the strip stays whole.
+    let (nx, ny, len, wid) = (160u32, 4u32, 20.0, 0.5);
+    let mut text = String::new();
+    for j in 0..=ny {
+        for i in 0..=nx {
+            let (x, y) = (i as f64 / nx as f64 * len, j as f64 / ny as f64 * wid);
+            text.push_str(&format!("v {x} {y} 0\n"));
+        }
+    }
+    let at = |i: u32, j: u32| j * (nx + 1) + i + 1;
+    for j in 0..ny {
+        for i in 0..nx {
+            let (a, b, c, d) = (at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1));
+            text.push_str(&format!("f {a} {b} {c}\nf {a} {c} {d}\n"));
+        }
+    }
+    let dir = temp_dir("strip");
+    let path = dir.join("strip.obj");
+    std::fs::write(&path, text).unwrap();
+    let asset = load(&path);
+    let run = |max_len: f64| {
+        let mut cfg = unfold::config::Config::default();
+        cfg.param.max_chart_length = max_len;
+        unfold::pipeline::unwrap(&asset, &cfg)
+            .expect("unwraps")
+            .summary
+    };
+    let (whole, cut) = (run(0.0), run(1.12));
+    assert_eq!(whole.charts.charts, 1);
+    assert!(
+        whole.utilization < 0.05,
+        "utilization {}",
+        whole.utilization
+    );
+    // 40:1 halved until no piece is longer than 1.12 √(20 · 0.5) = 3.5: 8 pieces of 2.5.
+    assert_eq!(cut.charts.charts, 8);
+    assert!(cut.utilization > 0.6, "utilization {}", cut.utilization);
+    assert_eq!(cut.distortion.flipped_faces, 0);
 }
 
 /// A right cone of height `h` over the unit circle as one chart: `n` rulings, `rings` rings.
