@@ -378,9 +378,6 @@ pub fn flatten(
         crate::hash::FastMap::default();
     let mut cut_cache = cut::CutCache::default();
     let total_area: f64 = geom.area.iter().sum();
-    let sprawls = |a: &Attempt, area: f64| {
-        a.rect_area > cfg.sprawl_share * total_area && area < cfg.sprawl_fill * a.rect_area
-    };
     // A chart too long for the page (see `max_chart_length`) is split like a sprawling one:
     // its shape, not its map, is what the packer cannot use.
     let too_long = |a: &Attempt| {
@@ -389,7 +386,10 @@ pub fn flatten(
             && long > cfg.max_chart_length * total_area.sqrt()
             && long > LENGTH_ASPECT * short
     };
-    let sprawls = |a: &Attempt, area: f64| sprawls(a, area) || too_long(a);
+    let sprawls = |a: &Attempt, area: f64| {
+        (a.rect_area > cfg.sprawl_share * total_area && area < cfg.sprawl_fill * a.rect_area)
+            || too_long(a)
+    };
     let needs_split = |a: &Attempt, area: f64| {
         a.stretch > limit || a.conformal > conformal_limit || sprawls(a, area)
     };
