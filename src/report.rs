@@ -240,21 +240,30 @@ pub fn measure_cut(
     let geom = segment::FaceGeom::new(mesh, surface, topo, cfg);
     let total_area: f64 = geom.area.iter().sum();
     let seam_length: f64 = cut.seams.iter().map(|&h| geom.edge_len[h as usize]).sum();
+    // Per chart in parallel (each builds its own topology), summed in chart order.
+    use rayon::prelude::*;
+    let per_chart: Vec<(f64, f64, bool)> = cut
+        .charts
+        .par_iter()
+        .map(|c| {
+            let area: f64 = c.face_surface.iter().map(|&f| geom.area[f as usize]).sum();
+            let st = segment::projected_stretch(&geom, &c.face_surface);
+            let disk = Topology::build(&c.faces, c.vertex_surface.len())
+                .is_ok_and(|t| t.components.len() == 1 && t.components[0].is_disk());
+            (area, st, disk)
+        })
+        .collect();
     let mut largest: f64 = 0.0;
     let mut stretch_acc = 0.0;
     let mut disks = 0;
-    for c in &cut.charts {
-        let area: f64 = c.face_surface.iter().map(|&f| geom.area[f as usize]).sum();
+    for &(area, st, disk) in &per_chart {
         largest = largest.max(area);
-        let st = segment::projected_stretch(&geom, &c.face_surface);
         if st.is_finite() {
             stretch_acc += st * area;
         } else {
             stretch_acc = f64::INFINITY;
         }
-        let ok = Topology::build(&c.faces, c.vertex_surface.len())
-            .is_ok_and(|t| t.components.len() == 1 && t.components[0].is_disk());
-        disks += usize::from(ok);
+        disks += usize::from(disk);
     }
     let share = |x: f64| {
         if total_area > 0.0 {
