@@ -581,18 +581,23 @@ pub fn pack(charts: &[ChartShape], cfg: &PackConfig) -> Result<Atlas, PackError>
             let mut t = best.0 * ATTEMPT_STEP;
             let mut packer = Packer::new(charts, &turns, t, 1, cfg, true);
             let (mut work, budget) = (0, cfg.attempts as usize * ATTEMPT_CHARTS);
+            let mut failed_in_a_row = 0;
             for _ in 0..cfg.attempts {
-                if work + packer.placed >= budget {
+                if work + packer.placed >= budget || failed_in_a_row >= ATTEMPT_PATIENCE {
                     break;
                 }
                 match packer.place(&order) {
                     Ok(layout) => {
+                        failed_in_a_row = 0;
                         work += packer.placed;
                         best = (t, packer.finish(layout));
                         t *= ATTEMPT_STEP;
                         packer = Packer::new(charts, &turns, t, 1, cfg, true);
                     }
-                    Err(c) => promote(&mut order, c),
+                    Err(c) => {
+                        failed_in_a_row += 1;
+                        promote(&mut order, c);
+                    }
                 }
             }
             best
@@ -635,6 +640,12 @@ const ATTEMPT_STEP: f64 = 1.004;
 /// on the corpus's meshes (12-75 charts, attempts failing a third to halfway through), a few
 /// on DamagedHelmet's 930 charts.
 const ATTEMPT_CHARTS: usize = 64;
+
+/// Failed attempts in a row after which the rest are not tried: over the corpus's meshes at
+/// 512², 1024² and 2048², one success in 24 packings came later (rocker-arm at 512², 0.718 ->
+/// 0.712 without it; -0.02 points on average), and the pack stage took 23 % less time (bunny
+/// ~265 -> ~200 ms, where all 16 attempts fail).
+const ATTEMPT_PATIENCE: u32 = 8;
 
 /// Turns a whole circle is divided into for a chart that finds no place in its quarter turns
 /// (with `rotate = "any"`); the quarter turns among them are not tried again. Measured on the
