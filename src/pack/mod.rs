@@ -706,12 +706,6 @@ fn hull(points: &[[f64; 2]]) -> Vec<[f64; 2]> {
     h
 }
 
-/// Area of the minimum-area bounding rectangle of `uv`.
-pub fn min_rect_area(uv: &[[f64; 2]]) -> f64 {
-    let (w, h) = min_rect(uv);
-    w * h
-}
-
 /// The sides of the points' minimum-area bounding rectangle, longer first.
 pub fn min_rect(uv: &[[f64; 2]]) -> (f64, f64) {
     let h = hull(uv);

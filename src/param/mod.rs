@@ -216,10 +216,8 @@ struct Attempt {
     conformal: f64,
     /// Stretch and mean σ1/σ2 of the first, unrefined map.
     first: (f64, f64),
-    /// Area of the finished map's minimum bounding rectangle (the map is scaled to the
-    /// chart's 3D area, so it compares with surface areas).
-    rect_area: f64,
-    /// That rectangle's sides, longer first.
+    /// Sides of the finished map's minimum-area bounding rectangle, longer first (the map is
+    /// scaled to the chart's 3D area, so they compare with surface lengths and areas).
     rect_sides: (f64, f64),
     /// The refinement set up for the chart (LSCM maps), for the finishing iterations.
     refiner: Option<Arc<Refiner>>,
@@ -288,7 +286,7 @@ fn refined(
         check,
         distortion: first,
     } = first;
-    let (mut rect_area, mut rect_sides) = (0.0, (0.0, 0.0));
+    let mut rect_sides = (0.0, 0.0);
     let mut refiner = None;
     let (stretch, conformal) = if check.is_valid() {
         if method == Method::Lscm {
@@ -303,7 +301,6 @@ fn refined(
             );
         }
         rect_sides = crate::pack::min_rect(&uv);
-        rect_area = rect_sides.0 * rect_sides.1;
         stretch_and_conformal(surface, chart, &uv)
     } else {
         (f64::INFINITY, f64::INFINITY)
@@ -314,7 +311,6 @@ fn refined(
         stretch,
         conformal,
         first,
-        rect_area,
         rect_sides,
         refiner,
     }
@@ -387,7 +383,8 @@ pub fn flatten(
             && long > LENGTH_ASPECT * short
     };
     let sprawls = |a: &Attempt, area: f64| {
-        (a.rect_area > cfg.sprawl_share * total_area && area < cfg.sprawl_fill * a.rect_area)
+        let rect_area = a.rect_sides.0 * a.rect_sides.1;
+        (rect_area > cfg.sprawl_share * total_area && area < cfg.sprawl_fill * rect_area)
             || too_long(a)
     };
     let needs_split = |a: &Attempt, area: f64| {
