@@ -286,6 +286,21 @@ fn best_spot(
         .map(|(_, x, y, k)| (x, y, k))
 }
 
+/// The first of `pages` from `first` on which one of `turns` fits: the page, the place and
+/// the turn's index plus `offset`.
+fn find_on(
+    pages: &[Page],
+    tried: &[FastMap<Runs, (i32, i32)>],
+    first: usize,
+    turns: &[Oriented],
+    step: i32,
+    offset: usize,
+) -> Option<(usize, i32, i32, usize)> {
+    (first..pages.len()).find_map(|p| {
+        best_spot(&pages[p], turns, step, &tried[p]).map(|(x, y, k)| (p, x, y, offset + k))
+    })
+}
+
 /// Charts rasterised together, in parallel: a packing that fails early (most of a scale
 /// search's tries) rasterises only the charts it reached, not all of them.
 const RASTER_CHUNK: usize = 16;
@@ -411,9 +426,6 @@ impl<'a> Packer<'a> {
                 spots,
                 ..
             } = &mut layout;
-            let mut placed = pages.iter().enumerate().find_map(|(p, page)| {
-                best_spot(page, mine, step, &tried[p]).map(|(x, y, k)| (p, x, y, k))
-            });
             // A chart no quarter turn finds room for tries finer turns before the packing
             // gives up on it (or on the page): a packing fails on one chart, mid-order, with
             // room left in pieces a slightly turned chart often fits. Only failing charts pay
@@ -422,22 +434,23 @@ impl<'a> Packer<'a> {
             let rescue = cfg.rotate == Rotate::Any && quarter == 4;
             let (shape, base, scale) = (&self.shapes[c], self.turns[c][0], self.scale);
             let finer = &mut self.finer[c];
-            if placed.is_none() && rescue {
-                let finer = finer.get_or_insert_with(|| finer_turns(shape, base, scale, cfg));
-                placed = pages.iter().enumerate().find_map(|(p, page)| {
-                    best_spot(page, finer, step, &tried[p]).map(|(x, y, k)| (p, x, y, quarter + k))
-                });
-            }
+            // The quarter turns on the pages from `first`, then the finer turns on them.
+            let mut search = |pages: &[Page], tried: &[FastMap<Runs, (i32, i32)>], first| {
+                find_on(pages, tried, first, mine, step, 0).or_else(|| {
+                    rescue
+                        .then(|| {
+                            let finer =
+                                finer.get_or_insert_with(|| finer_turns(shape, base, scale, cfg));
+                            find_on(pages, tried, first, finer, step, quarter)
+                        })
+                        .flatten()
+                })
+            };
+            let mut placed = search(pages, tried, 0);
             if placed.is_none() && pages.len() < self.pages_max {
-                let (p, page) = (pages.len(), Page::new(cfg.resolution));
+                pages.push(Page::new(cfg.resolution));
                 tried.push(FastMap::default());
-                placed = best_spot(&page, mine, step, &tried[p]).map(|(x, y, k)| (p, x, y, k));
-                if placed.is_none() && rescue {
-                    let finer = finer.get_or_insert_with(|| finer_turns(shape, base, scale, cfg));
-                    placed = best_spot(&page, finer, step, &tried[p])
-                        .map(|(x, y, k)| (p, x, y, quarter + k));
-                }
-                pages.push(page);
+                placed = search(pages, tried, pages.len() - 1);
             }
             let chosen = |k: usize| match k.checked_sub(quarter) {
                 None => &mine[k],
