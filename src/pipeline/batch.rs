@@ -182,7 +182,8 @@ pub fn in_shard(name: &str, k: u32, n: u32) -> bool {
 /// not 2 %. 10: packing attempts on by default. 11: charts whose boundary crosses itself
 /// are split between the crossing edges. 12: charts go to the lowest bottom edge, not top.
 /// 13: LSCM leaves out the u-v couplings that cancel (last-digit changes in UVs). 14: a chart
-/// no quarter turn fits tries finer turns.
+/// no quarter turn fits tries finer turns. 15: charts too long for the page are split
+/// (`max_chart_length`). 16: packing attempts stop after 8 failures in a row.
 const OUTPUT_REVISION: u32 = 16;
 
 /// The asset's content key: unfold's version, the run settings, the effective config, the
