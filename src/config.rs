@@ -114,6 +114,7 @@ impl Config {
         for (key, v) in [
             ("param.sprawl_fill", self.param.sprawl_fill),
             ("param.sprawl_share", self.param.sprawl_share),
+            ("param.absorb_share", self.param.absorb_share),
         ] {
             if !(0.0..=1.0).contains(&v) {
                 return Err(invalid(key, "must be between 0 and 1"));
@@ -406,6 +407,7 @@ mod tests {
             ("sprawl_fill", "-0.1"),
             ("sprawl_share", "2"),
             ("max_chart_length", "-1"),
+            ("absorb_share", "1.5"),
         ] {
             let e = err(&format!("[param]\n{key} = {bad}\n"));
             assert!(e.contains(&format!("param.{key}")), "{e}");

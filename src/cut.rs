@@ -100,6 +100,23 @@ pub fn cut(surface: &Surface, topo: &Topology, charts: &Charts) -> Result<Cut, C
 #[derive(Debug, Default)]
 pub struct CutCache(crate::hash::FastMap<Vec<u32>, (ChartMesh, Vec<u32>)>);
 
+impl CutCache {
+    /// Remembers a chart cut elsewhere (by [`cut_faces`]).
+    pub fn insert(&mut self, faces: Vec<u32>, cut: (ChartMesh, Vec<u32>)) {
+        self.0.entry(faces).or_insert(cut);
+    }
+}
+
+/// One chart, given by its surface faces (sorted), cut into a disk: the chart mesh and the
+/// cuts made inside it, as [`cut_cached`] would make them.
+pub fn cut_faces(
+    surface: &Surface,
+    topo: &Topology,
+    faces: &[u32],
+) -> Result<(ChartMesh, Vec<u32>), CutError> {
+    cut_chart(surface, topo, 0, faces, &[])
+}
+
 /// [`cut`], reusing (and filling) `cache`. Charts are cut in parallel; the result is the same
 /// for any thread count.
 pub fn cut_cached(

@@ -9,11 +9,14 @@
 //! ([`crate::segment::split_chart`]) and its halves are flattened again, up to
 //! [`MAX_SPLIT_DEPTH`] times; a piece still invalid then gets the [`convex`] mean-value map,
 //! which is bijective by construction. Repair therefore adds at most a few charts per bad
-//! chart, never the slivers a triangle-by-triangle fallback makes.
+//! chart, never the slivers a triangle-by-triangle fallback makes. Once nothing needs
+//! splitting, charts too small to be worth an island of their own are merged into a
+//! neighbour where the union flattens as well as the two did apart ([`absorb`]).
 //!
 //! Charts are independent and flattened in parallel (rayon); results are collected in chart
 //! order, so the output does not depend on the thread count.
 
+mod absorb;
 pub mod convex;
 pub mod lscm;
 pub mod refine;
@@ -43,6 +46,10 @@ const DECIDE_ITERATIONS: u32 = 10;
 /// one of aspect 4/a, squarer than the whole only when a > 2. A squatter chart too long for
 /// the page (a single chart of a 1.5:1 plane) gains nothing from a seam.
 const LENGTH_ASPECT: f64 = 2.0;
+
+/// How much more distortion (area-weighted σ1/σ2 − 1, and Sander L2² − 1) a merged chart
+/// may have than its two parts had apart.
+const ABSORB_SLACK: f64 = 0.02;
 
 /// How many times a chart may be halved before the convex fallback takes over.
 pub const MAX_SPLIT_DEPTH: u32 = 6;
@@ -75,6 +82,11 @@ pub struct ParamConfig {
     pub angle_area_weight: f64,
     /// L-BFGS iterations of the distortion-energy refinement per chart; 0 keeps the LSCM map.
     pub refine_iterations: u32,
+    /// Once repair is done, a chart smaller than this fraction of the surface's area is merged
+    /// into the neighbour it shares the longest border with, when the union's map is valid,
+    /// within the split limits and no more distorted than the two were apart (see
+    /// `absorb`). 0 turns it off.
+    pub absorb_share: f64,
     /// A chart whose LSCM map bends angles by more than this (area-weighted mean σ1/σ2,
     /// minus 1) is cut from its boundary towards its sharpest cone points while each cut
     /// lowers that clearly: less angle distortion for no extra chart. Charts stretched beyond
@@ -93,6 +105,7 @@ impl Default for ParamConfig {
             max_chart_length: 1.12,
             angle_area_weight: 0.98,
             refine_iterations: 20,
+            absorb_share: 0.003,
             slit_conformal: 0.005,
         }
     }
@@ -373,6 +386,7 @@ pub fn flatten(
     let mut cache: crate::hash::FastMap<Vec<u32>, Option<Attempt>> =
         crate::hash::FastMap::default();
     let mut cut_cache = cut::CutCache::default();
+    let mut absorb_tried = absorb::Tried::default();
     let total_area: f64 = geom.area.iter().sum();
     // A chart too long for the page (see `max_chart_length`) is split like a sprawling one:
     // its shape, not its map, is what the packer cannot use.
@@ -515,6 +529,71 @@ pub fn flatten(
         }
         if split_any {
             continue;
+        }
+        if cfg.absorb_share > 0.0 {
+            let members: Vec<&[u32]> = c.charts.iter().map(|ch| &ch.face_surface[..]).collect();
+            let proposals = absorb::proposals(
+                &geom,
+                &topo.twin,
+                &labels.face_chart,
+                &members,
+                &areas,
+                cfg.absorb_share * total_area,
+                &absorb_tried,
+            );
+            let trials: Vec<Option<(ChartMesh, Vec<u32>, Attempt)>> = proposals
+                .par_iter()
+                .map(|p| {
+                    let mut faces = [members[p.small], members[p.host]].concat();
+                    faces.sort_unstable();
+                    let (mesh, cuts) = cut::cut_faces(surface, topo, &faces).ok()?;
+                    let a = attempt(surface, &mesh, Method::Lscm, cfg)?;
+                    let parts = [p.small, p.host].map(|k| {
+                        results[k]
+                            .as_ref()
+                            .map_or((f64::INFINITY, f64::INFINITY), |r| (r.stretch, r.conformal))
+                    });
+                    let area = areas[p.small] + areas[p.host];
+                    let within = |pick: fn((f64, f64)) -> f64| {
+                        let apart = (pick(parts[0]) - 1.0) * areas[p.small]
+                            + (pick(parts[1]) - 1.0) * areas[p.host];
+                        (pick((a.stretch, a.conformal)) - 1.0) * area
+                            <= apart * (1.0 + ABSORB_SLACK) + 1e-9 * area
+                    };
+                    let keep = a.check.is_valid()
+                        && !needs_split(&a, area)
+                        && within(|d| d.0 * d.0)
+                        && within(|d| d.1);
+                    keep.then_some((mesh, cuts, a))
+                })
+                .collect();
+            let mut merged = false;
+            for (p, t) in proposals.iter().zip(trials) {
+                match t {
+                    Some((mesh, cuts, a)) => {
+                        let host_label = labels.face_chart[members[p.host][0] as usize];
+                        let d = members[p.small]
+                            .iter()
+                            .chain(members[p.host])
+                            .map(|&f| depth[f as usize])
+                            .max()
+                            .unwrap_or(0);
+                        for &f in members[p.small].iter().chain(members[p.host]) {
+                            labels.face_chart[f as usize] = host_label;
+                            depth[f as usize] = d;
+                        }
+                        cache.insert(mesh.face_surface.clone(), Some(a));
+                        cut_cache.insert(mesh.face_surface.clone(), (mesh, cuts));
+                        merged = true;
+                    }
+                    None => {
+                        absorb_tried.insert((members[p.small].to_vec(), members[p.host].to_vec()));
+                    }
+                }
+            }
+            if merged {
+                continue;
+            }
         }
         // No more splits: the remaining bad charts take the convex fallback.
         let mut uv = Vec::with_capacity(c.charts.len());

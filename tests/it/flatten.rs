@@ -712,3 +712,72 @@ fn a_chart_stretched_by_its_cone_point_is_slit_instead_of_split() {
     assert_eq!((slit, added), (1, 0));
     assert!(worst < 1.0 + 1e-6, "slit cone: stretch {worst}");
 }
+
+#[test]
+fn a_small_chart_joins_its_neighbour_unless_a_seam_constraint_parts_them() {
+    // A cylinder patch (developable: any union flattens without distortion) as one chart,
+    // less two single faces given charts of their own: one in a corner, one in the middle of
+    // the far edge with a material of its own (a border segmentation never crosses).
+    let n = 20u32;
+    let mut pos = Vec::new();
+    for j in 0..=n {
+        for i in 0..=n {
+            let t = i as f64 / n as f64 * 1.5;
+            pos.push([t.cos(), t.sin(), j as f64 * 1.5 / n as f64]);
+        }
+    }
+    let id = |i: u32, j: u32| j * (n + 1) + i;
+    let mut faces = Vec::new();
+    for j in 0..n {
+        for i in 0..n {
+            faces.push([id(i, j), id(i + 1, j), id(i + 1, j + 1)]);
+            faces.push([id(i, j), id(i + 1, j + 1), id(i, j + 1)]);
+        }
+    }
+    let corner = 0usize;
+    let walled = (2 * (n * (n - 1) + n / 2)) as usize;
+    let mut mesh = unfold::mesh::Mesh::from_triangles(pos, faces, "patch");
+    mesh.materials.push("other".into());
+    mesh.face_material[walled] = 1;
+    let asset = unfold::mesh::Asset {
+        path: "patch.obj".into(),
+        mesh,
+        origin: unfold::mesh::Origin::Obj(Default::default()),
+    };
+    let (s, _, t) = clean_and_build(&asset);
+    let face_chart: Vec<u32> = s
+        .face_source
+        .iter()
+        .map(|&f| match f as usize {
+            f if f == corner => 1,
+            f if f == walled => 2,
+            _ => 0,
+        })
+        .collect();
+    let charts = unfold::segment::Charts {
+        face_chart,
+        count: 3,
+    };
+    let seg = SegmentConfig::default();
+    let run = |absorb_share: f64| {
+        let cfg = param::ParamConfig {
+            absorb_share,
+            ..Default::default()
+        };
+        let f = param::flatten(&asset.mesh, &s, &t, &charts, &seg, &cfg).unwrap();
+        assert!(f.checks.iter().all(|c| c.is_valid()));
+        for (c, ch) in f.cut.charts.iter().enumerate() {
+            assert!(unfold::validate::check_chart(&ch.faces, &f.uv[c], &ch.boundary).is_valid());
+        }
+        f
+    };
+    let off = run(0.0);
+    assert_eq!(off.cut.charts.len(), 3);
+    let on = run(0.003);
+    assert_eq!(on.cut.charts.len(), 2, "the corner face joins the patch");
+    let sizes: Vec<usize> = on.cut.charts.iter().map(|c| c.faces.len()).collect();
+    assert!(sizes.contains(&1), "the walled face stays alone: {sizes:?}");
+    let walled_surface = s.face_source.iter().position(|&f| f as usize == walled);
+    let alone = on.cut.charts.iter().find(|c| c.faces.len() == 1).unwrap();
+    assert_eq!(Some(alone.face_surface[0] as usize), walled_surface);
+}
