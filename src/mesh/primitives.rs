@@ -21,6 +21,27 @@ fn finish(mut m: Mesh, group: &str) -> Mesh {
     }
 }
 
+/// An `n`×`n`-quad patch: the unit (u, v) square mapped through `f`, two triangles a quad,
+/// counter-clockwise in (u, v), vertex `j·(n+1) + i` at `(i/n, j/n)`. Positions are `f`'s
+/// exactly (not rounded like the samples'), so a planar `f` gives an exactly planar patch.
+pub fn patch(n: u32, f: impl Fn(f64, f64) -> [f64; 3]) -> Mesh {
+    let mut positions = Vec::new();
+    for j in 0..=n {
+        for i in 0..=n {
+            positions.push(f(i as f64 / n as f64, j as f64 / n as f64));
+        }
+    }
+    let id = |i: u32, j: u32| j * (n + 1) + i;
+    let mut faces = Vec::new();
+    for j in 0..n {
+        for i in 0..n {
+            faces.push([id(i, j), id(i + 1, j), id(i + 1, j + 1)]);
+            faces.push([id(i, j), id(i + 1, j + 1), id(i, j + 1)]);
+        }
+    }
+    Mesh::from_triangles(positions, faces, "patch")
+}
+
 /// A torus around the y axis: genus 1, closed. `major`/`minor` radii, `nu` segments around the
 /// axis, `nv` around the tube.
 pub fn torus(major: f64, minor: f64, nu: u32, nv: u32) -> Mesh {

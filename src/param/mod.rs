@@ -889,20 +889,8 @@ pub(crate) mod tests {
         n: u32,
         f: impl Fn(f64, f64) -> [f64; 3],
     ) -> (Vec<[f64; 3]>, Vec<[u32; 3]>, Vec<u32>) {
-        let mut pos = Vec::new();
-        for j in 0..=n {
-            for i in 0..=n {
-                pos.push(f(i as f64 / n as f64, j as f64 / n as f64));
-            }
-        }
+        let m = crate::mesh::primitives::patch(n, f);
         let id = |i: u32, j: u32| j * (n + 1) + i;
-        let mut faces = Vec::new();
-        for j in 0..n {
-            for i in 0..n {
-                faces.push([id(i, j), id(i + 1, j), id(i + 1, j + 1)]);
-                faces.push([id(i, j), id(i + 1, j + 1), id(i, j + 1)]);
-            }
-        }
         let mut b = Vec::new();
         for i in 0..n {
             b.push(id(i, 0));
@@ -916,7 +904,7 @@ pub(crate) mod tests {
         for j in (1..=n).rev() {
             b.push(id(0, j));
         }
-        (pos, faces, b)
+        (m.positions, m.faces, b)
     }
 
     #[test]

@@ -719,24 +719,12 @@ fn a_small_chart_joins_its_neighbour_unless_a_seam_constraint_parts_them() {
     // less two single faces given charts of their own: one in a corner, one in the middle of
     // the far edge with a material of its own (a border segmentation never crosses).
     let n = 20u32;
-    let mut pos = Vec::new();
-    for j in 0..=n {
-        for i in 0..=n {
-            let t = i as f64 / n as f64 * 1.5;
-            pos.push([t.cos(), t.sin(), j as f64 * 1.5 / n as f64]);
-        }
-    }
-    let id = |i: u32, j: u32| j * (n + 1) + i;
-    let mut faces = Vec::new();
-    for j in 0..n {
-        for i in 0..n {
-            faces.push([id(i, j), id(i + 1, j), id(i + 1, j + 1)]);
-            faces.push([id(i, j), id(i + 1, j + 1), id(i, j + 1)]);
-        }
-    }
+    let mut mesh = unfold::mesh::primitives::patch(n, |u, v| {
+        let t = u * 1.5;
+        [t.cos(), t.sin(), v * 1.5]
+    });
     let corner = 0usize;
     let walled = (2 * (n * (n - 1) + n / 2)) as usize;
-    let mut mesh = unfold::mesh::Mesh::from_triangles(pos, faces, "patch");
     mesh.materials.push("other".into());
     mesh.face_material[walled] = 1;
     let asset = unfold::mesh::Asset {
