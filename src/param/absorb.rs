@@ -8,9 +8,16 @@
 //! and it is kept only when its map is valid, within every split limit, and bends angles and
 //! stretches areas no more than the two charts did apart.
 
+use super::{Attempt, Method, ParamConfig, attempt};
+use crate::cut::{self, ChartMesh};
 use crate::hash::FastSet;
-use crate::mesh::topology::NONE;
+use crate::mesh::clean::Surface;
+use crate::mesh::topology::{NONE, Topology};
 use crate::segment::FaceGeom;
+
+/// How much more distortion (area-weighted σ1/σ2 − 1, and Sander L2² − 1) a merged chart
+/// may have than its two parts had apart.
+const SLACK: f64 = 0.02;
 
 /// One merge to try: chart `small` (the smaller) into `host`, chart ids of the current cut.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -84,4 +91,48 @@ pub(super) fn proposals(
         }
     }
     out
+}
+
+/// A merge that held: the union cut into a disk, its cuts, and its map.
+pub(super) struct Merged {
+    pub mesh: ChartMesh,
+    pub cuts: Vec<u32>,
+    pub map: Attempt,
+}
+
+/// The union of `p`'s two charts (their faces `members`, maps `results`, areas `areas`), cut
+/// and flattened, when its map is valid, `needs_split` does not hold for it, and its angle
+/// and stretch excess are within [`SLACK`] of the two charts' apart.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn try_merge(
+    surface: &Surface,
+    topo: &Topology,
+    p: Proposal,
+    members: &[&[u32]],
+    results: &[Option<Attempt>],
+    areas: &[f64],
+    cfg: &ParamConfig,
+    needs_split: &(dyn Fn(&Attempt, f64) -> bool + Sync),
+) -> Option<Merged> {
+    let mut faces = [members[p.small], members[p.host]].concat();
+    faces.sort_unstable();
+    let (mesh, cuts) = cut::cut_faces(surface, topo, &faces).ok()?;
+    let map = attempt(surface, &mesh, Method::Lscm, cfg)?;
+    // A part without a valid map (one that would take the fallback) bounds nothing.
+    let parts = [p.small, p.host].map(|k| {
+        results[k]
+            .as_ref()
+            .map_or((f64::INFINITY, f64::INFINITY), |r| (r.stretch, r.conformal))
+    });
+    let area = areas[p.small] + areas[p.host];
+    let within = |pick: fn((f64, f64)) -> f64| {
+        let apart =
+            (pick(parts[0]) - 1.0) * areas[p.small] + (pick(parts[1]) - 1.0) * areas[p.host];
+        (pick((map.stretch, map.conformal)) - 1.0) * area <= apart * (1.0 + SLACK) + 1e-9 * area
+    };
+    let keep = map.check.is_valid()
+        && !needs_split(&map, area)
+        && within(|d| d.0 * d.0)
+        && within(|d| d.1);
+    keep.then_some(Merged { mesh, cuts, map })
 }

@@ -47,10 +47,6 @@ const DECIDE_ITERATIONS: u32 = 10;
 /// the page (a single chart of a 1.5:1 plane) gains nothing from a seam.
 const LENGTH_ASPECT: f64 = 2.0;
 
-/// How much more distortion (area-weighted σ1/σ2 − 1, and Sander L2² − 1) a merged chart
-/// may have than its two parts had apart.
-const ABSORB_SLACK: f64 = 0.02;
-
 /// How many times a chart may be halved before the convex fallback takes over.
 pub const MAX_SPLIT_DEPTH: u32 = 6;
 
@@ -541,36 +537,25 @@ pub fn flatten(
                 cfg.absorb_share * total_area,
                 &absorb_tried,
             );
-            let trials: Vec<Option<(ChartMesh, Vec<u32>, Attempt)>> = proposals
+            let trials: Vec<Option<absorb::Merged>> = proposals
                 .par_iter()
-                .map(|p| {
-                    let mut faces = [members[p.small], members[p.host]].concat();
-                    faces.sort_unstable();
-                    let (mesh, cuts) = cut::cut_faces(surface, topo, &faces).ok()?;
-                    let a = attempt(surface, &mesh, Method::Lscm, cfg)?;
-                    let parts = [p.small, p.host].map(|k| {
-                        results[k]
-                            .as_ref()
-                            .map_or((f64::INFINITY, f64::INFINITY), |r| (r.stretch, r.conformal))
-                    });
-                    let area = areas[p.small] + areas[p.host];
-                    let within = |pick: fn((f64, f64)) -> f64| {
-                        let apart = (pick(parts[0]) - 1.0) * areas[p.small]
-                            + (pick(parts[1]) - 1.0) * areas[p.host];
-                        (pick((a.stretch, a.conformal)) - 1.0) * area
-                            <= apart * (1.0 + ABSORB_SLACK) + 1e-9 * area
-                    };
-                    let keep = a.check.is_valid()
-                        && !needs_split(&a, area)
-                        && within(|d| d.0 * d.0)
-                        && within(|d| d.1);
-                    keep.then_some((mesh, cuts, a))
+                .map(|&p| {
+                    absorb::try_merge(
+                        surface,
+                        topo,
+                        p,
+                        &members,
+                        &results,
+                        &areas,
+                        cfg,
+                        &needs_split,
+                    )
                 })
                 .collect();
             let mut merged = false;
             for (p, t) in proposals.iter().zip(trials) {
                 match t {
-                    Some((mesh, cuts, a)) => {
+                    Some(absorb::Merged { mesh, cuts, map }) => {
                         let host_label = labels.face_chart[members[p.host][0] as usize];
                         let d = members[p.small]
                             .iter()
@@ -582,7 +567,7 @@ pub fn flatten(
                             labels.face_chart[f as usize] = host_label;
                             depth[f as usize] = d;
                         }
-                        cache.insert(mesh.face_surface.clone(), Some(a));
+                        cache.insert(mesh.face_surface.clone(), Some(map));
                         cut_cache.insert(mesh.face_surface.clone(), (mesh, cuts));
                         merged = true;
                     }
