@@ -16,7 +16,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::hash::FastMap;
-use place::Page;
+use place::{Core, Page, Squares};
 use raster::{GROW, Runs};
 
 /// How charts may be turned before placing.
@@ -185,7 +185,33 @@ struct Oriented {
     store: Runs,
     /// The chart's own footprint bounds: min x, min y, max x, max y.
     bounds: [i32; 4],
+    /// A square inside `test`, `[x, y, side]`, its side rounded down to one of
+    /// [`CORE_SIDES`]: on a crowded page the search tries only places where it is free.
+    /// Found the first time the chart is searched on a crowded page.
+    core: std::sync::OnceLock<Option<[i32; 3]>>,
 }
+
+impl Oriented {
+    fn core(&self) -> Option<[i32; 3]> {
+        *self.core.get_or_init(|| {
+            let [x, y, side] = self.test.inscribed_square(CORE_CELLS)?;
+            let s = CORE_SIDES.iter().copied().filter(|&s| s <= side).max()?;
+            Some([x, y, s])
+        })
+    }
+}
+
+/// Sides of core squares, so charts share a page's [`Squares`]. A chart whose footprint holds
+/// no square of the smallest gets no core (it fits in most gaps anyway).
+const CORE_SIDES: [i32; 9] = [4, 6, 8, 12, 16, 24, 32, 48, 64];
+
+/// Footprints whose box has more cells than this get no core: finding the square costs a
+/// step per cell, and such charts go in first, onto pages too empty for a core to pay.
+const CORE_CELLS: usize = 1 << 16;
+
+/// Charts on a page from which its searches use cores: keeping a page's squares costs a
+/// pass over it per side, and pays once the page is crowded.
+const CORE_CHARTS: usize = 32;
 
 /// Margin between a chart's lowest coordinate and its footprint's first texel edge.
 const EDGE: f64 = 0.01;
@@ -222,6 +248,7 @@ fn orient(shape: &ChartShape, angle: f64, scale: f64, cfg: &PackConfig) -> Orien
         test,
         store,
         bounds,
+        core: std::sync::OnceLock::new(),
     }
 }
 
@@ -270,6 +297,7 @@ fn best_spot(
     turns: &[Oriented],
     step: i32,
     tried: &FastMap<Runs, (i32, i32)>,
+    squares: &FastMap<i32, Squares>,
 ) -> Option<(i32, i32, usize)> {
     let bottom = std::sync::atomic::AtomicI32::new(i32::MAX);
     turns
@@ -277,7 +305,12 @@ fn best_spot(
         .enumerate()
         .filter_map(|(k, o)| {
             let after = tried.get(&o.test).copied();
-            let (x, y) = page.find_below(&o.test, step, &bottom, after)?;
+            // Cores are used only where the page keeps squares for them (a crowded page).
+            let core = (!squares.is_empty())
+                .then(|| o.core())
+                .flatten()
+                .and_then(|[x, y, side]| squares.get(&side).map(|squares| Core { x, y, squares }));
+            let (x, y) = page.find_with(&o.test, step, &bottom, after, core)?;
             let b = y + o.test.y0;
             bottom.fetch_min(b, std::sync::atomic::Ordering::Relaxed);
             Some((b, x, y, k))
@@ -291,13 +324,15 @@ fn best_spot(
 fn find_on(
     pages: &[Page],
     tried: &[FastMap<Runs, (i32, i32)>],
+    squares: &[FastMap<i32, Squares>],
     first: usize,
     turns: &[Oriented],
     step: i32,
     offset: usize,
 ) -> Option<(usize, i32, i32, usize)> {
     (first..pages.len()).find_map(|p| {
-        best_spot(&pages[p], turns, step, &tried[p]).map(|(x, y, k)| (p, x, y, offset + k))
+        best_spot(&pages[p], turns, step, &tried[p], &squares[p])
+            .map(|(x, y, k)| (p, x, y, offset + k))
     })
 }
 
@@ -329,6 +364,10 @@ struct Layout {
     /// with the same footprint (small charts often rasterise alike) fits nowhere the earlier
     /// one did not, and its search resumes from there: the same places, found sooner.
     tried: Vec<FastMap<Runs, (i32, i32)>>,
+    /// Per page, the charts on it, and where free squares of each core side fit once it
+    /// holds [`CORE_CHARTS`].
+    count: Vec<usize>,
+    squares: Vec<FastMap<i32, Squares>>,
     spots: Vec<Option<Spot>>,
 }
 
@@ -393,6 +432,8 @@ impl<'a> Packer<'a> {
             done: 0,
             pages: vec![Page::new(cfg.resolution)],
             tried: vec![FastMap::default()],
+            count: vec![0],
+            squares: vec![FastMap::default()],
             spots: (0..self.shapes.len()).map(|_| None).collect(),
         });
         for i in layout.done..order.len() {
@@ -423,9 +464,21 @@ impl<'a> Packer<'a> {
             let Layout {
                 pages,
                 tried,
+                count,
+                squares,
                 spots,
                 ..
             } = &mut layout;
+            for p in 0..pages.len() {
+                if count[p] < CORE_CHARTS {
+                    continue;
+                }
+                for side in mine.iter().filter_map(|o| o.core()).map(|c| c[2]) {
+                    squares[p]
+                        .entry(side)
+                        .or_insert_with(|| Squares::new(&pages[p], side));
+                }
+            }
             // A chart no quarter turn finds room for tries finer turns before the packing
             // gives up on it (or on the page): a packing fails on one chart, mid-order, with
             // room left in pieces a slightly turned chart often fits. Only failing charts pay
@@ -435,22 +488,27 @@ impl<'a> Packer<'a> {
             let (shape, base, scale) = (&self.shapes[c], self.turns[c][0], self.scale);
             let finer = &mut self.finer[c];
             // The quarter turns on the pages from `first`, then the finer turns on them.
-            let mut search = |pages: &[Page], tried: &[FastMap<Runs, (i32, i32)>], first| {
-                find_on(pages, tried, first, mine, step, 0).or_else(|| {
+            let mut search = |pages: &[Page],
+                              tried: &[FastMap<Runs, (i32, i32)>],
+                              squares: &[FastMap<i32, Squares>],
+                              first| {
+                find_on(pages, tried, squares, first, mine, step, 0).or_else(|| {
                     rescue
                         .then(|| {
                             let finer =
                                 finer.get_or_insert_with(|| finer_turns(shape, base, scale, cfg));
-                            find_on(pages, tried, first, finer, step, quarter)
+                            find_on(pages, tried, squares, first, finer, step, quarter)
                         })
                         .flatten()
                 })
             };
-            let mut placed = search(pages, tried, 0);
+            let mut placed = search(pages, tried, squares, 0);
             if placed.is_none() && pages.len() < self.pages_max {
                 pages.push(Page::new(cfg.resolution));
                 tried.push(FastMap::default());
-                placed = search(pages, tried, pages.len() - 1);
+                count.push(0);
+                squares.push(FastMap::default());
+                placed = search(pages, tried, squares, pages.len() - 1);
             }
             let chosen = |k: usize| match k.checked_sub(quarter) {
                 None => &mine[k],
@@ -459,6 +517,10 @@ impl<'a> Packer<'a> {
             self.placed += 1;
             let (p, x, y, k) = placed.ok_or(c)?;
             pages[p].insert(&chosen(k).store, x, y);
+            for q in squares[p].values_mut() {
+                q.insert(&chosen(k).store, x, y);
+            }
+            count[p] += 1;
             tried[p].insert(chosen(k).test.clone(), (x, y));
             spots[c] = Some(Spot {
                 page: p,

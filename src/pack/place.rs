@@ -4,7 +4,9 @@
 //! The page stores every placed chart's footprint grown by the padding, and a new chart's own
 //! footprint must miss it. The search scans rows bottom-up and, along a row, jumps past the
 //! last taken texel under each run instead of stepping one texel at a time, so a crowded page
-//! costs a few word operations per candidate row.
+//! costs a few word operations per candidate row. On a page crowded with charts most of those
+//! candidates sit in thin channels between charts; a footprint's core square ([`Squares`])
+//! lets the search jump past every place the core does not fit.
 
 use std::sync::atomic::{AtomicI32, Ordering};
 
@@ -167,19 +169,34 @@ impl Page {
         self.find_below(runs, step, &AtomicI32::new(i32::MAX), None)
     }
 
-    /// [`Page::find`] among origins whose footprint bottom (`y + runs.y0`) is at most `bottom`,
-    /// read as the scan goes: searches of other orientations running alongside lower it when
-    /// they find a place, and a place above theirs can never win. Lowering `bottom` only cuts
-    /// scans that could not have won, so the best place found over all of them is the same
-    /// whatever the timing. `after`, when given, is an origin known to be taken or unfit, with
-    /// every origin before it in scan order (lower, or as low and further left): the scan
-    /// resumes there.
+    /// [`Page::find_with`] without a core.
+    #[cfg(test)]
     pub fn find_below(
         &self,
         runs: &Runs,
         step: i32,
         bottom: &AtomicI32,
         after: Option<(i32, i32)>,
+    ) -> Option<(i32, i32)> {
+        self.find_with(runs, step, bottom, after, None)
+    }
+
+    /// [`Page::find`] among origins whose footprint bottom (`y + runs.y0`) is at most `bottom`,
+    /// read as the scan goes: searches of other orientations running alongside lower it when
+    /// they find a place, and a place above theirs can never win. Lowering `bottom` only cuts
+    /// scans that could not have won, so the best place found over all of them is the same
+    /// whatever the timing. `after`, when given, is an origin known to be taken or unfit, with
+    /// every origin before it in scan order (lower, or as low and further left): the scan
+    /// resumes there. With a `core` (a square inside `runs`, and where such squares are free on
+    /// this page), only origins that put the core on a free square are tried: the same place,
+    /// found sooner (see [`Squares`]).
+    pub fn find_with(
+        &self,
+        runs: &Runs,
+        step: i32,
+        bottom: &AtomicI32,
+        after: Option<(i32, i32)>,
+        core: Option<Core>,
     ) -> Option<(i32, i32)> {
         let (min_x, max_x) = (runs.min_x(), runs.max_x());
         if runs.rows.is_empty() || max_x - min_x > self.n || runs.rows.len() as i32 > self.n {
@@ -222,6 +239,13 @@ impl Page {
             }
             let mut x = first_x;
             'cand: while x <= x_hi {
+                if let Some(c) = core {
+                    let a = c.squares.next(y + c.y, x + c.x);
+                    if a > x + c.x {
+                        x = up(a - c.x);
+                        continue 'cand;
+                    }
+                }
                 for i in 0..widest.len() {
                     let h = (i + hot) % widest.len();
                     let k = widest[h].1 as usize;
@@ -244,6 +268,194 @@ impl Page {
         }
         None
     }
+}
+
+/// Where a free `side`×`side` square fits on a page: bit (x, y) set when the texels
+/// `[x, x + side) × [y, y + side)` are all free.
+///
+/// A crowded page is mostly thin channels between charts, and the search for a chart's
+/// lowest place tries every gap along them. A chart contains a square (its core, see
+/// [`super::raster::Runs::inscribed_square`]), so it fits only where its core's square does:
+/// the search jumps straight to those places, and finds what the full scan finds.
+#[derive(Debug, Clone)]
+pub(crate) struct Squares {
+    side: i32,
+    n: i32,
+    words: usize,
+    bits: Vec<u64>,
+}
+
+/// `row` shifted towards lower texels by `k`: bit x of the result is bit x + k of `row`.
+fn shifted_down(row: &[u64], k: usize) -> Vec<u64> {
+    let (wk, bk) = (k / 64, k % 64);
+    (0..row.len())
+        .map(|w| {
+            let lo = row.get(w + wk).copied().unwrap_or(0);
+            let hi = row.get(w + wk + 1).copied().unwrap_or(0);
+            if bk == 0 {
+                lo
+            } else {
+                (lo >> bk) | (hi << (64 - bk))
+            }
+        })
+        .collect()
+}
+
+impl Squares {
+    /// The squares of `side` on `page` as it is.
+    pub fn new(page: &Page, side: i32) -> Squares {
+        let (n, words) = (page.n, page.words);
+        let tail = n as usize % 64;
+        // Free texels, then the anchors of free runs of `side` per row (AND of shifts,
+        // doubling the span), then of `side` such rows (the same over rows).
+        let mut rows: Vec<Vec<u64>> = (0..n)
+            .map(|y| {
+                let mut r: Vec<u64> = page.row(y).iter().map(|&m| !m).collect();
+                if tail != 0 {
+                    r[words - 1] &= (1u64 << tail) - 1;
+                }
+                let mut span = 1usize;
+                while span < side as usize {
+                    let k = span.min(side as usize - span);
+                    let sh = shifted_down(&r, k);
+                    for (a, b) in r.iter_mut().zip(sh) {
+                        *a &= b;
+                    }
+                    span += k;
+                }
+                r
+            })
+            .collect();
+        let mut span = 1usize;
+        while span < side as usize {
+            let k = span.min(side as usize - span);
+            for y in 0..n as usize {
+                let up: Vec<u64> = rows.get(y + k).cloned().unwrap_or_else(|| vec![0; words]);
+                for (a, b) in rows[y].iter_mut().zip(up) {
+                    *a &= b;
+                }
+            }
+            span += k;
+        }
+        Squares {
+            side,
+            n,
+            words,
+            bits: rows.concat(),
+        }
+    }
+
+    /// Takes the squares `runs` placed at `(x, y)` now meets: the anchors within `side - 1`
+    /// texels left of or below one of its texels. Done on a bitmap of the footprint's box:
+    /// each row widened leftwards, then each anchor row the OR of the `side` rows from it up.
+    pub fn insert(&mut self, runs: &Runs, x: i32, y: i32) {
+        let s = self.side;
+        let (lo, hi) = (runs.min_x(), runs.max_x());
+        if lo >= hi {
+            return;
+        }
+        // Mask columns: page column x + lo - s + 1 + i for bit i.
+        let x0 = x + lo - s + 1;
+        let width = (hi - lo + s - 1) as usize;
+        let mw = width.div_ceil(64);
+        let h = runs.rows.len();
+        let rows = h + s as usize - 1;
+        let mut mask = vec![0u64; mw * rows];
+        // Row r of `mask` is anchor row y + runs.y0 - s + 1 + r; footprint row k widened
+        // leftwards lands on rows k ..= k + s - 1: each row the OR of the `s` widened rows
+        // at and below it, spread by doubling spans.
+        for (k, row) in runs.rows.iter().enumerate() {
+            for &(a, b) in row {
+                let at = &mut mask[k * mw..(k + 1) * mw];
+                super::raster::set_range(at, (a - lo) as usize, (b - lo + s - 1) as usize);
+            }
+        }
+        let mut span = 1usize;
+        while span < s as usize {
+            let d = span.min(s as usize - span);
+            for r in (d..rows).rev() {
+                let (below, here) = mask.split_at_mut(r * mw);
+                for (m, &w) in here[..mw]
+                    .iter_mut()
+                    .zip(&below[(r - d) * mw..(r - d + 1) * mw])
+                {
+                    *m |= w;
+                }
+            }
+            span += d;
+        }
+        let ay0 = y + runs.y0 - s + 1;
+        for r in 0..h + s as usize - 1 {
+            let ay = ay0 + r as i32;
+            if ay < 0 || ay >= self.n {
+                continue;
+            }
+            let row = &mut self.bits[ay as usize * self.words..(ay as usize + 1) * self.words];
+            let m = &mask[r * mw..(r + 1) * mw];
+            // Clear page bits x0 + i where mask bit i is set.
+            for (wi, &word) in m.iter().enumerate() {
+                let mut word = word;
+                while word != 0 {
+                    let t = word.trailing_zeros() as i32;
+                    let run = (word >> t).trailing_ones() as i32;
+                    let a = x0 + (wi as i32) * 64 + t;
+                    let (a, b) = (a.max(0), (a + run).min(self.n));
+                    if a < b {
+                        clear_range(row, a as usize, b as usize);
+                    }
+                    word = if t + run >= 64 {
+                        0
+                    } else {
+                        word & (!0u64 << (t + run))
+                    };
+                }
+            }
+        }
+    }
+
+    /// The first anchor at or after column `x` in row `y` (`n` when none, or `y` is off the page).
+    fn next(&self, y: i32, x: i32) -> i32 {
+        if y < 0 || y >= self.n || x >= self.n {
+            return self.n;
+        }
+        let x = x.max(0) as usize;
+        let r = &self.bits[y as usize * self.words..(y as usize + 1) * self.words];
+        let mut w = x / 64;
+        let mut m = r[w] & (!0u64 << (x % 64));
+        loop {
+            if m != 0 {
+                return ((w * 64) as i32 + m.trailing_zeros() as i32).min(self.n);
+            }
+            w += 1;
+            if w >= self.words {
+                return self.n;
+            }
+            m = r[w];
+        }
+    }
+}
+
+fn clear_range(row: &mut [u64], a: usize, b: usize) {
+    let (wa, wb) = (a / 64, (b - 1) / 64);
+    for (w, word) in row.iter_mut().enumerate().take(wb + 1).skip(wa) {
+        let lo = if w == wa { a % 64 } else { 0 };
+        let hi = if w == wb { (b - 1) % 64 + 1 } else { 64 };
+        let mask = if hi - lo == 64 {
+            !0
+        } else {
+            ((1u64 << (hi - lo)) - 1) << lo
+        };
+        *word &= !mask;
+    }
+}
+
+/// A footprint's core for the search: its square's anchor in the footprint's frame, and
+/// where such squares fit on the page.
+#[derive(Clone, Copy)]
+pub(crate) struct Core<'a> {
+    pub x: i32,
+    pub y: i32,
+    pub squares: &'a Squares,
 }
 
 #[cfg(test)]
@@ -332,6 +544,102 @@ mod tests {
             page.find_below(&l, 1, &AtomicI32::new(i32::MAX), last),
             None
         );
+    }
+
+    /// A page of `n`² with `k` random blocks, and the blocks.
+    fn cluttered(n: u32, k: usize, seed: u64) -> (Page, Vec<(Runs, i32, i32)>) {
+        let mut page = Page::new(n);
+        let mut r = crate::pack::tests::rng(seed);
+        let mut blocks = Vec::new();
+        for _ in 0..k {
+            let (w, h) = (1 + (r() * 6.0) as i32, 1 + (r() * 6.0) as i32);
+            let (x, y) = (
+                (r() * (n as i32 - w) as f64) as i32,
+                (r() * (n as i32 - h) as f64) as i32,
+            );
+            let block = Runs {
+                y0: 0,
+                rows: vec![vec![(0, w)]; h as usize],
+            };
+            page.insert(&block, x, y);
+            blocks.push((block, x, y));
+        }
+        (page, blocks)
+    }
+
+    #[test]
+    fn squares_are_where_free_squares_fit_as_charts_go_in() {
+        let n = 70;
+        let (_, blocks) = cluttered(n, 60, 3);
+        let mut page = Page::new(n);
+        let mut squares: Vec<Squares> = [1, 4, 7].iter().map(|&s| Squares::new(&page, s)).collect();
+        for (i, (b, x, y)) in blocks.iter().enumerate() {
+            page.insert(b, *x, *y);
+            for q in &mut squares {
+                q.insert(b, *x, *y);
+            }
+            if i % 10 != 9 {
+                continue;
+            }
+            for q in &squares {
+                let fresh = Squares::new(&page, q.side);
+                assert_eq!(q.bits, fresh.bits, "side {} after {} blocks", q.side, i + 1);
+                for ay in 0..n as i32 {
+                    for ax in 0..n as i32 {
+                        let free = ax + q.side <= n as i32
+                            && ay + q.side <= n as i32
+                            && (ay..ay + q.side)
+                                .all(|yy| page.last_taken(yy, ax, ax + q.side).is_none());
+                        assert_eq!(
+                            q.next(ay, ax) == ax,
+                            free,
+                            "side {} at ({ax}, {ay})",
+                            q.side
+                        );
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_search_with_a_core_finds_what_the_full_scan_finds() {
+        // Irregular footprints into a cluttered page, each placed where the full scan puts
+        // it: the search through its core's squares must land on the same place every time.
+        let (mut page, _) = cluttered(96, 120, 9);
+        let mut r = crate::pack::tests::rng(21);
+        let mut squares: crate::hash::FastMap<i32, Squares> = Default::default();
+        let mut placed = 0;
+        for _ in 0..80 {
+            let s = 2.0 + r() * 9.0;
+            let t = [
+                [[0.01, 0.01], [s, 0.01], [s, s * r()]],
+                [[0.01, 0.01], [s * r(), s], [0.01, s * r()]],
+            ];
+            let f = rasterize(t.into_iter(), 0.0);
+            let Some([cx, cy, side]) = f.inscribed_square(usize::MAX) else {
+                continue;
+            };
+            let q = squares
+                .entry(side)
+                .or_insert_with(|| Squares::new(&page, side));
+            let core = Core {
+                x: cx,
+                y: cy,
+                squares: q,
+            };
+            let full = page.find(&f, 1);
+            let with = page.find_with(&f, 1, &AtomicI32::new(i32::MAX), None, Some(core));
+            assert_eq!(with, full);
+            let Some((x, y)) = full else { continue };
+            let store = f.dilate(1);
+            page.insert(&store, x, y);
+            for q in squares.values_mut() {
+                q.insert(&store, x, y);
+            }
+            placed += 1;
+        }
+        assert!(placed > 20, "{placed}");
     }
 
     #[test]

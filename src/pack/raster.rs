@@ -104,6 +104,51 @@ impl Runs {
         canvas.into_runs()
     }
 
+    /// The largest square of texels inside the footprint, as `[x, y, side]` in its frame
+    /// (largest rectangle in a histogram, row by row, with the square's side the lesser of
+    /// each candidate rectangle's), or `None` when the footprint has over `max_cells` cells
+    /// in its box (the sweep costs one step per cell).
+    pub fn inscribed_square(&self, max_cells: usize) -> Option<[i32; 3]> {
+        let (x0, x1) = (self.min_x(), self.max_x());
+        if x0 >= x1 || (x1 - x0) as usize * self.rows.len() > max_cells {
+            return None;
+        }
+        let w = (x1 - x0) as usize;
+        let mut height = vec![0i32; w];
+        let mut stack: Vec<(usize, i32)> = Vec::new();
+        let mut best = [0i32; 3];
+        let mut inside = vec![false; w];
+        for (k, row) in self.rows.iter().enumerate() {
+            inside.fill(false);
+            for &(a, b) in row {
+                inside[(a - x0) as usize..(b - x0) as usize].fill(true);
+            }
+            for (h, &i) in height.iter_mut().zip(&inside) {
+                *h = if i { *h + 1 } else { 0 };
+            }
+            stack.clear();
+            // A zero height past the last column empties the stack.
+            for (c, h) in height.iter().copied().chain(std::iter::once(0)).enumerate() {
+                let mut start = c;
+                while let Some(&(s, sh)) = stack.last() {
+                    if sh < h {
+                        break;
+                    }
+                    stack.pop();
+                    let side = sh.min((c - s) as i32);
+                    if side > best[2] {
+                        best = [x0 + s as i32, self.y0 + k as i32 - sh + 1, side];
+                    }
+                    start = s;
+                }
+                if h > 0 {
+                    stack.push((start, h));
+                }
+            }
+        }
+        (best[2] > 0).then_some(best)
+    }
+
     /// Rounds the footprint out to whole `b`×`b` blocks of the chart-local frame (which the
     /// packer aligns with the atlas's blocks), so no compression block holds two charts.
     pub fn to_blocks(&self, b: i32) -> Runs {
@@ -308,7 +353,7 @@ pub(crate) fn rasterize_polygon(poly: &[[f64; 2]], grow: f64) -> Runs {
 }
 
 /// Sets bits `[a, b)` of a row.
-fn set_range(row: &mut [u64], a: usize, b: usize) {
+pub(crate) fn set_range(row: &mut [u64], a: usize, b: usize) {
     if a >= b {
         return;
     }
@@ -465,6 +510,48 @@ mod tests {
                 // Runs stay sorted, disjoint and apart (the packer's search relies on it).
                 for row in &d.rows {
                     assert!(row.windows(2).all(|w| w[0].1 < w[1].0));
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn inscribed_square_is_the_largest_square_inside() {
+        let mut r = crate::pack::tests::rng(5);
+        for case in 0..60 {
+            let rows: Vec<Vec<(i32, i32)>> = (0..1 + (r() * 14.0) as usize)
+                .map(|_| {
+                    let mut row = Vec::new();
+                    let mut x = -10 + (r() * 6.0) as i32;
+                    while r() < 0.8 && x < 30 {
+                        let len = 1 + (r() * 12.0) as i32;
+                        row.push((x, x + len));
+                        x += len + 1 + (r() * 4.0) as i32;
+                    }
+                    row
+                })
+                .collect();
+            let f = Runs {
+                y0: (r() * 10.0) as i32 - 5,
+                rows,
+            };
+            let cells: std::collections::HashSet<(i32, i32)> = texels(&f).into_iter().collect();
+            let inside = |x: i32, y: i32, s: i32| {
+                (0..s).all(|dy| (0..s).all(|dx| cells.contains(&(x + dx, y + dy))))
+            };
+            let mut best = 0;
+            for &(x, y) in &cells {
+                let mut s = best + 1;
+                while inside(x, y, s) {
+                    best = s;
+                    s += 1;
+                }
+            }
+            match f.inscribed_square(usize::MAX) {
+                None => assert_eq!(best, 0, "case {case}"),
+                Some([x, y, s]) => {
+                    assert_eq!(s, best, "case {case}");
+                    assert!(inside(x, y, s), "case {case}: square not inside");
                 }
             }
         }
