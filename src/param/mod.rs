@@ -205,6 +205,8 @@ pub struct Flattened {
     pub repaired_charts: usize,
     /// Charts that repair added.
     pub added_charts: usize,
+    /// Small charts merged into a neighbour (`absorb_share`).
+    pub absorbed_charts: usize,
 }
 
 /// A chart's vertex positions.
@@ -383,6 +385,7 @@ pub fn flatten(
         crate::hash::FastMap::default();
     let mut cut_cache = cut::CutCache::default();
     let mut absorb_tried = absorb::Tried::default();
+    let mut absorbed = 0;
     let total_area: f64 = geom.area.iter().sum();
     // A chart too long for the page (see `max_chart_length`) is split like a sprawling one:
     // its shape, not its map, is what the packer cannot use.
@@ -570,6 +573,7 @@ pub fn flatten(
                         cache.insert(mesh.face_surface.clone(), Some(map));
                         cut_cache.insert(mesh.face_surface.clone(), (mesh, cuts));
                         merged = true;
+                        absorbed += 1;
                     }
                     None => {
                         absorb_tried.insert((members[p.small].to_vec(), members[p.host].to_vec()));
@@ -672,7 +676,7 @@ pub fn flatten(
                 }
             })
             .collect();
-        let added = c.charts.len().saturating_sub(initial_count);
+        let added = (c.charts.len() + absorbed).saturating_sub(initial_count);
         return Ok(Flattened {
             charts: labels,
             cut: c,
@@ -681,6 +685,7 @@ pub fn flatten(
             checks,
             repaired_charts: repaired_initial.iter().filter(|&&r| r).count(),
             added_charts: added,
+            absorbed_charts: absorbed,
         });
     }
 }

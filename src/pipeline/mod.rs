@@ -65,6 +65,8 @@ pub struct UnwrapSummary {
     pub repaired_charts: usize,
     /// Charts repair added.
     pub added_charts: usize,
+    /// Small charts merged into a neighbour once repair was done.
+    pub absorbed_charts: usize,
     /// Charts flattened by the mean-value fallback instead of LSCM.
     pub fallback_charts: usize,
     /// Distortion of the packed atlas, as `atlas_eval.py` defines it.
@@ -312,6 +314,7 @@ pub fn unwrap_observed(
             charts: chart_summary,
             repaired_charts: flat.repaired_charts,
             added_charts: flat.added_charts,
+            absorbed_charts: flat.absorbed_charts,
             fallback_charts,
             distortion,
             overlapping_pairs: overlaps,

@@ -763,6 +763,8 @@ fn a_small_chart_joins_its_neighbour_unless_a_seam_constraint_parts_them() {
     assert_eq!(off.cut.charts.len(), 3);
     let on = run(0.003);
     assert_eq!(on.cut.charts.len(), 2, "the corner face joins the patch");
+    assert_eq!((on.absorbed_charts, on.added_charts), (1, 0));
+    assert_eq!((off.absorbed_charts, off.added_charts), (0, 0));
     let sizes: Vec<usize> = on.cut.charts.iter().map(|c| c.faces.len()).collect();
     assert!(sizes.contains(&1), "the walled face stays alone: {sizes:?}");
     let walled_surface = s.face_source.iter().position(|&f| f as usize == walled);
