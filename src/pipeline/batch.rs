@@ -184,7 +184,8 @@ pub fn in_shard(name: &str, k: u32, n: u32) -> bool {
 /// 13: LSCM leaves out the u-v couplings that cancel (last-digit changes in UVs). 14: a chart
 /// no quarter turn fits tries finer turns. 15: charts too long for the page are split
 /// (`max_chart_length`). 16: packing attempts stop after 8 failures in a row. 17: small charts
-/// are absorbed into a neighbour (`absorb_share`).
+/// are absorbed into a neighbour (`absorb_share`); flat-shaded inputs' split normals are not
+/// seams.
 const OUTPUT_REVISION: u32 = 17;
 
 /// The asset's content key: unfold's version, the run settings, the effective config, the

@@ -91,8 +91,18 @@ pub struct UnwrapSummary {
 }
 
 /// The warnings of [`UnwrapSummary::warnings`], worded for an asset-build log.
-fn warnings(c: &crate::mesh::clean::CleanupReport, fallback_charts: usize) -> Vec<String> {
+fn warnings(
+    c: &crate::mesh::clean::CleanupReport,
+    fallback_charts: usize,
+    flat_shaded: bool,
+) -> Vec<String> {
     let mut w = Vec::new();
+    if flat_shaded {
+        w.push(
+            "flat-shaded input (normals split across most edges): split normals are not seams"
+                .to_string(),
+        );
+    }
     let mut say = |n: usize, what: &str| {
         if n > 0 {
             w.push(format!("{n} {what}"));
@@ -324,7 +334,11 @@ pub fn unwrap_observed(
             padding: cfg.pack.padding,
             texels_per_unit: atlas.texels_per_unit,
             milliseconds: [ms(t0, t1), ms(t1, t2), ms(t2, t3), ms(t3, t4)],
-            warnings: warnings(&cleanup, fallback_charts),
+            warnings: warnings(
+                &cleanup,
+                fallback_charts,
+                cfg.segment.hard_edges && segment::flat_shaded(mesh, &surface, &topo),
+            ),
         },
     })
 }

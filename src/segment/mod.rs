@@ -53,7 +53,8 @@ pub struct SegmentConfig {
     pub lloyd_iterations: u32,
     /// Merge neighbouring charts whose union still fits the normal cone.
     pub merge: bool,
-    /// Put seams on hard edges: edges where the input's vertex normals are split.
+    /// Put seams on hard edges: edges where the input's vertex normals are split (unless
+    /// the input is flat-shaded, see [`flat_shaded`]).
     pub hard_edges: bool,
     /// Also put seams on edges whose dihedral angle exceeds this (degrees); 0 turns it off.
     pub crease_angle: f64,
@@ -140,12 +141,7 @@ impl FaceGeom {
             })
             .collect();
         let cos_crease = cfg.crease_angle.to_radians().cos();
-        let corner_input = |h: u32, at_start: bool| -> u32 {
-            let f = (h / 3) as usize;
-            let i = (h % 3) as usize;
-            let k = if at_start { i } else { (i + 1) % 3 };
-            mesh.faces[surface.face_source[f] as usize][k]
-        };
+        let split = cfg.hard_edges && !flat_shaded(mesh, surface, topo);
         let constraint = (0..nf as u32 * 3)
             .map(|h| {
                 let t = topo.twin[h as usize];
@@ -163,25 +159,14 @@ impl FaceGeom {
                 if cfg.crease_angle > 0.0 && dot(normal[f], normal[g]) < cos_crease {
                     return true;
                 }
-                // The same surface corner seen from both faces: h starts where t ends.
-                let pairs = [
-                    (corner_input(h, true), corner_input(t, false)),
-                    (corner_input(h, false), corner_input(t, true)),
-                ];
-                if cfg.hard_edges
-                    && let Some(n) = &mesh.normals
-                    && pairs.iter().any(|&(p, q)| {
-                        let (a, b) = (n[p as usize], n[q as usize]);
-                        let d = a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-                        // Below cos 1°: the exporter split the normal on purpose.
-                        (d as f64) < 0.99985
-                    })
-                {
+                if split && normals_split(mesh, surface, topo, h) {
                     return true;
                 }
                 if cfg.keep_uv_seams
                     && let Some(uv) = mesh.uv_sets.first()
-                    && pairs.iter().any(|&(p, q)| uv[p as usize] != uv[q as usize])
+                    && shared_corners(mesh, surface, h, t)
+                        .iter()
+                        .any(|&(p, q)| uv[p as usize] != uv[q as usize])
                 {
                     return true;
                 }
@@ -196,6 +181,61 @@ impl FaceGeom {
             constraint,
         }
     }
+}
+
+/// The input corners on either side of inner half-edge `h` (twin `t`), pairwise the same
+/// surface vertex: `h` starts where `t` ends.
+fn shared_corners(mesh: &Mesh, surface: &Surface, h: u32, t: u32) -> [(u32, u32); 2] {
+    let corner = |h: u32, at_start: bool| {
+        let i = (h % 3) as usize;
+        let k = if at_start { i } else { (i + 1) % 3 };
+        mesh.faces[surface.face_source[(h / 3) as usize] as usize][k]
+    };
+    [
+        (corner(h, true), corner(t, false)),
+        (corner(h, false), corner(t, true)),
+    ]
+}
+
+/// Whether the input's vertex normals are split across inner half-edge `h` (by more than
+/// 1°: the exporter split the normal on purpose, a hard edge).
+fn normals_split(mesh: &Mesh, surface: &Surface, topo: &Topology, h: u32) -> bool {
+    let Some(n) = &mesh.normals else {
+        return false;
+    };
+    let t = topo.twin[h as usize];
+    if t == NONE {
+        return false;
+    }
+    shared_corners(mesh, surface, h, t).iter().any(|&(p, q)| {
+        let (a, b) = (n[p as usize], n[q as usize]);
+        let d = a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+        (d as f64) < 0.99985
+    })
+}
+
+/// Share of inner edges with split normals above which a mesh counts as flat-shaded.
+const FLAT_SHADED_SHARE: f64 = 0.5;
+
+/// Whether the input is flat-shaded: its normals split across most inner edges (every face
+/// its own normal), so they mark faceting, not the hard edges an artist chose. Seams on all of
+/// them would make nearly every triangle a chart (a flat-shaded spot: 4519 charts of 5856
+/// faces, 8.8 s); segmentation then goes by the geometry alone, as for a mesh without normals.
+pub fn flat_shaded(mesh: &Mesh, surface: &Surface, topo: &Topology) -> bool {
+    if mesh.normals.is_none() {
+        return false;
+    }
+    let (mut inner, mut split) = (0usize, 0usize);
+    for h in 0..topo.twin.len() as u32 {
+        let t = topo.twin[h as usize];
+        // Each inner edge once.
+        if t == NONE || t < h {
+            continue;
+        }
+        inner += 1;
+        split += usize::from(normals_split(mesh, surface, topo, h));
+    }
+    split as f64 > FLAT_SHADED_SHARE * inner as f64
 }
 
 impl FaceGeom {

@@ -293,3 +293,47 @@ fn fewer_charts_and_shorter_seams_than_xatlas_on_every_corpus_mesh() {
         assert_eq!(sum.disk_charts, sum.charts);
     }
 }
+
+#[test]
+fn a_flat_shaded_mesh_is_segmented_by_its_geometry_not_its_facets() {
+    // A smooth sphere exported flat-shaded: three corners of its own per face, all with the
+    // face's normal, so normals split across every edge. Seams there would make each
+    // triangle a chart; the mesh must segment as it does without normals at all. The crate,
+    // whose normals split only along its box edges, keeps those as seams.
+    let smooth = unfold::mesh::primitives::cube_sphere(12, 0.0);
+    let (mut positions, mut faces, mut normals) = (Vec::new(), Vec::new(), Vec::new());
+    for f in &smooth.faces {
+        let p = f.map(|v| smooth.positions[v as usize]);
+        let n = unfold::geom::cross(unfold::geom::sub(p[1], p[0]), unfold::geom::sub(p[2], p[0]));
+        let l = norm(n);
+        let k = positions.len() as u32;
+        for q in p {
+            positions.push(q);
+            normals.push(n.map(|c| (c / l) as f32));
+        }
+        faces.push([k, k + 1, k + 2]);
+    }
+    let mut flat = unfold::mesh::Mesh::from_triangles(positions, faces, "flat");
+    flat.normals = Some(normals);
+    let bare = unfold::mesh::Mesh {
+        normals: None,
+        ..flat.clone()
+    };
+    let asset = |mesh| Asset {
+        path: "sphere.obj".into(),
+        mesh,
+        origin: unfold::mesh::Origin::Obj(Default::default()),
+    };
+    let cfg = SegmentConfig::default();
+    let (flat, bare) = (asset(flat), asset(bare));
+    let (s, _, t) = clean_and_build(&flat);
+    assert!(segment::flat_shaded(&flat.mesh, &s, &t));
+    let (_, _, with_normals, _) = segment_and_cut(&flat, &cfg);
+    let (_, _, without, _) = segment_and_cut(&bare, &cfg);
+    assert_eq!(with_normals, without);
+    assert!(with_normals.count < 20, "{} charts", with_normals.count);
+
+    let crate_box = load(&samples_dir().join("crate.obj"));
+    let (s, _, t) = clean_and_build(&crate_box);
+    assert!(!segment::flat_shaded(&crate_box.mesh, &s, &t));
+}
