@@ -194,6 +194,11 @@ struct Oriented {
 impl Oriented {
     fn core(&self) -> Option<[i32; 3]> {
         *self.core.get_or_init(|| {
+            let cells =
+                (self.test.max_x() - self.test.min_x()).max(0) as usize * self.test.rows.len();
+            if cells < CORE_MIN_CELLS {
+                return None;
+            }
             let [x, y, side] = self.test.inscribed_square(CORE_CELLS)?;
             let s = CORE_SIDES.iter().copied().filter(|&s| s <= side).max()?;
             Some([x, y, s])
@@ -205,9 +210,20 @@ impl Oriented {
 /// no square of the smallest gets no core (it fits in most gaps anyway).
 const CORE_SIDES: [i32; 9] = [4, 6, 8, 12, 16, 24, 32, 48, 64];
 
+/// Footprints whose box has fewer cells than this get no core either: their searches are
+/// short, and most gaps take them (on DamagedHelmet-as-OBJ, charts under 300 texels made 8 %
+/// of the searches' candidates).
+const CORE_MIN_CELLS: usize = 400;
+
 /// Footprints whose box has more cells than this get no core: finding the square costs a
 /// step per cell, and such charts go in first, onto pages too empty for a core to pay.
 const CORE_CELLS: usize = 1 << 16;
+
+/// Candidate places tried per chart placed on a page (over all its turns' searches), on
+/// average, from which the page's searches use cores: about 6600 on DamagedHelmet-as-OBJ
+/// without them, 2000-4000 on the corpus meshes, 14 for 3000 separate quads (where keeping
+/// the squares made the pack stage 20 % slower for nothing).
+const CORE_WORK: u64 = 500;
 
 /// Charts on a page from which its searches use cores: keeping a page's squares costs a
 /// pass over it per side, and pays once the page is crowded.
@@ -470,7 +486,9 @@ impl<'a> Packer<'a> {
                 ..
             } = &mut layout;
             for p in 0..pages.len() {
-                if count[p] < CORE_CHARTS {
+                // Cores pay where searches have grown long (a crowded page of medium charts),
+                // not where thousands of small charts each find a gap at once.
+                if count[p] < CORE_CHARTS || pages[p].work() < CORE_WORK * count[p] as u64 {
                     continue;
                 }
                 for side in mine.iter().filter_map(|o| o.core()).map(|c| c[2]) {

@@ -13,7 +13,7 @@ use std::sync::atomic::{AtomicI32, Ordering};
 use super::raster::Runs;
 
 /// Taken texels of one `n`×`n` page, one bit each.
-#[derive(Debug, Clone)]
+#[derive(Debug)]
 pub(crate) struct Page {
     n: i32,
     words: usize,
@@ -23,9 +23,31 @@ pub(crate) struct Page {
     gap: Vec<i32>,
     /// Rows below this are completely taken.
     floor: i32,
+    /// Candidate places the searches on this page have tried: what a search here costs,
+    /// which decides whether cores pay (it varies with the timing of parallel searches, the
+    /// places found do not).
+    work: std::sync::atomic::AtomicU64,
+}
+
+impl Clone for Page {
+    fn clone(&self) -> Page {
+        Page {
+            n: self.n,
+            words: self.words,
+            bits: self.bits.clone(),
+            gap: self.gap.clone(),
+            floor: self.floor,
+            work: self.work().into(),
+        }
+    }
 }
 
 impl Page {
+    /// Candidate places tried on this page so far.
+    pub fn work(&self) -> u64 {
+        self.work.load(Ordering::Relaxed)
+    }
+
     pub fn new(n: u32) -> Page {
         let words = (n as usize).div_ceil(64);
         Page {
@@ -34,6 +56,7 @@ impl Page {
             bits: vec![0; words * n as usize],
             gap: vec![n as i32; n as usize],
             floor: 0,
+            work: 0.into(),
         }
     }
 
@@ -222,6 +245,7 @@ impl Page {
         // hit a taken texel, and its conflict moves the candidate furthest), starting at the
         // row that conflicted last: neighbouring candidates usually fail on it.
         let mut hot = 0usize;
+        let mut tally = Tally(&self.work, 0);
         // Resuming: rows below `after`'s are skipped, and its own row starts right of it.
         let (mut y, mut resume_x) = match after {
             Some((ax, ay)) if ay >= y_lo => (ay, Some(ax + step)),
@@ -239,6 +263,7 @@ impl Page {
             }
             let mut x = first_x;
             'cand: while x <= x_hi {
+                tally.1 += 1;
                 if let Some(c) = core {
                     let a = c.squares.next(y + c.y, x + c.x);
                     if a > x + c.x {
@@ -270,6 +295,15 @@ impl Page {
     }
 }
 
+/// Adds the candidates a search tried to its page's work when the search ends.
+struct Tally<'a>(&'a std::sync::atomic::AtomicU64, u64);
+
+impl Drop for Tally<'_> {
+    fn drop(&mut self) {
+        self.0.fetch_add(self.1, Ordering::Relaxed);
+    }
+}
+
 /// Where a free `side`×`side` square fits on a page: bit (x, y) set when the texels
 /// `[x, x + side) × [y, y + side)` are all free.
 ///
@@ -280,6 +314,8 @@ impl Page {
 #[derive(Debug, Clone)]
 pub(crate) struct Squares {
     side: i32,
+    /// Scratch for [`Squares::insert`]'s mask of cleared anchors.
+    mask: Vec<u64>,
     n: i32,
     words: usize,
     bits: Vec<u64>,
@@ -339,6 +375,7 @@ impl Squares {
         }
         Squares {
             side,
+            mask: Vec::new(),
             n,
             words,
             bits: rows.concat(),
@@ -360,7 +397,9 @@ impl Squares {
         let mw = width.div_ceil(64);
         let h = runs.rows.len();
         let rows = h + s as usize - 1;
-        let mut mask = vec![0u64; mw * rows];
+        let mut mask = std::mem::take(&mut self.mask);
+        mask.clear();
+        mask.resize(mw * rows, 0);
         // Row r of `mask` is anchor row y + runs.y0 - s + 1 + r; footprint row k widened
         // leftwards lands on rows k ..= k + s - 1: each row the OR of the `s` widened rows
         // at and below it, spread by doubling spans.
@@ -411,6 +450,7 @@ impl Squares {
                 }
             }
         }
+        self.mask = mask;
     }
 
     /// The first anchor at or after column `x` in row `y` (`n` when none, or `y` is off the page).
