@@ -12,6 +12,23 @@ use std::sync::atomic::{AtomicI32, Ordering};
 
 use super::raster::Runs;
 
+/// The first set bit of `row` (of its complement, with `flip`) at or after `p`, or `n`.
+fn first_bit(row: &[u64], p: usize, flip: bool, n: i32) -> i32 {
+    let word = |w: usize| if flip { !row[w] } else { row[w] };
+    let mut w = p / 64;
+    let mut m = word(w) & (!0u64 << (p % 64));
+    loop {
+        if m != 0 {
+            return ((w * 64) as i32 + m.trailing_zeros() as i32).min(n);
+        }
+        w += 1;
+        if w >= row.len() {
+            return n;
+        }
+        m = word(w);
+    }
+}
+
 /// Taken texels of one `n`×`n` page, one bit each.
 #[derive(Debug)]
 pub(crate) struct Page {
@@ -93,19 +110,7 @@ impl Page {
         if p >= self.n {
             return self.n;
         }
-        let row = self.row(y);
-        let mut w = p as usize / 64;
-        let mut m = if taken { row[w] } else { !row[w] } & (!0u64 << (p % 64));
-        loop {
-            if m != 0 {
-                return ((w * 64) as i32 + m.trailing_zeros() as i32).min(self.n);
-            }
-            w += 1;
-            if w >= self.words {
-                return self.n;
-            }
-            m = if taken { row[w] } else { !row[w] };
-        }
+        first_bit(self.row(y), p as usize, !taken, self.n)
     }
 
     /// Start of the first run of at least `len` free texels at or after `p` in row `y`.
@@ -440,7 +445,7 @@ impl Squares {
                     let a = x0 + (wi as i32) * 64 + t;
                     let (a, b) = (a.max(0), (a + run).min(self.n));
                     if a < b {
-                        clear_range(row, a as usize, b as usize);
+                        super::raster::clear_range(row, a as usize, b as usize);
                     }
                     word = if t + run >= 64 {
                         0
@@ -458,34 +463,8 @@ impl Squares {
         if y < 0 || y >= self.n || x >= self.n {
             return self.n;
         }
-        let x = x.max(0) as usize;
         let r = &self.bits[y as usize * self.words..(y as usize + 1) * self.words];
-        let mut w = x / 64;
-        let mut m = r[w] & (!0u64 << (x % 64));
-        loop {
-            if m != 0 {
-                return ((w * 64) as i32 + m.trailing_zeros() as i32).min(self.n);
-            }
-            w += 1;
-            if w >= self.words {
-                return self.n;
-            }
-            m = r[w];
-        }
-    }
-}
-
-fn clear_range(row: &mut [u64], a: usize, b: usize) {
-    let (wa, wb) = (a / 64, (b - 1) / 64);
-    for (w, word) in row.iter_mut().enumerate().take(wb + 1).skip(wa) {
-        let lo = if w == wa { a % 64 } else { 0 };
-        let hi = if w == wb { (b - 1) % 64 + 1 } else { 64 };
-        let mask = if hi - lo == 64 {
-            !0
-        } else {
-            ((1u64 << (hi - lo)) - 1) << lo
-        };
-        *word &= !mask;
+        first_bit(r, x.max(0) as usize, false, self.n)
     }
 }
 

@@ -354,6 +354,16 @@ pub(crate) fn rasterize_polygon(poly: &[[f64; 2]], grow: f64) -> Runs {
 
 /// Sets bits `[a, b)` of a row.
 pub(crate) fn set_range(row: &mut [u64], a: usize, b: usize) {
+    for_range(row, a, b, |word, mask| *word |= mask);
+}
+
+/// Clears bits `[a, b)` of a row.
+pub(crate) fn clear_range(row: &mut [u64], a: usize, b: usize) {
+    for_range(row, a, b, |word, mask| *word &= !mask);
+}
+
+/// `op(word, mask)` on each word of `row` that bits `[a, b)` meet, with those bits as mask.
+fn for_range(row: &mut [u64], a: usize, b: usize, op: impl Fn(&mut u64, u64)) {
     if a >= b {
         return;
     }
@@ -366,7 +376,7 @@ pub(crate) fn set_range(row: &mut [u64], a: usize, b: usize) {
         } else {
             ((1u64 << (hi - lo)) - 1) << lo
         };
-        *word |= mask;
+        op(word, mask);
     }
 }
 
@@ -473,26 +483,39 @@ mod tests {
         assert_eq!((d.min_x(), d.max_x(), d.y0, d.max_y()), (-2, 3, -2, 3));
     }
 
+    /// Up to `rows` rows of sorted, apart runs: each row starts in `x.0 .. x.0 + x.1` and runs
+    /// on while a draw is under `more` and the start is before `x.2`, each run up to `run.0`
+    /// long with gaps up to `run.1`.
+    fn random_runs(
+        r: &mut impl FnMut() -> f64,
+        rows: usize,
+        x: (i32, i32, i32),
+        run: (i32, i32),
+        more: f64,
+    ) -> Runs {
+        let rows: Vec<Vec<(i32, i32)>> = (0..1 + (r() * rows as f64) as usize)
+            .map(|_| {
+                let mut row = Vec::new();
+                let mut at = x.0 + (r() * x.1 as f64) as i32;
+                while r() < more && at < x.2 {
+                    let len = 1 + (r() * run.0 as f64) as i32;
+                    row.push((at, at + len));
+                    at += len + 1 + (r() * run.1 as f64) as i32;
+                }
+                row
+            })
+            .collect();
+        Runs {
+            y0: (r() * 10.0) as i32 - 5,
+            rows,
+        }
+    }
+
     #[test]
     fn dilation_holds_exactly_the_texels_within_p() {
         let mut r = crate::pack::tests::rng(11);
         for case in 0..40 {
-            let rows: Vec<Vec<(i32, i32)>> = (0..1 + (r() * 12.0) as usize)
-                .map(|_| {
-                    let mut row = Vec::new();
-                    let mut x = -70 + (r() * 20.0) as i32;
-                    while r() < 0.7 && x < 90 {
-                        let len = 1 + (r() * 9.0) as i32;
-                        row.push((x, x + len));
-                        x += len + 1 + (r() * 30.0) as i32;
-                    }
-                    row
-                })
-                .collect();
-            let src = Runs {
-                y0: (r() * 10.0) as i32 - 5,
-                rows,
-            };
+            let src = random_runs(&mut r, 12, (-70, 20, 90), (9, 30), 0.7);
             let have: std::collections::HashSet<(i32, i32)> = texels(&src).into_iter().collect();
             for p in 1..4u32 {
                 let d = src.dilate(p);
@@ -519,22 +542,7 @@ mod tests {
     fn inscribed_square_is_the_largest_square_inside() {
         let mut r = crate::pack::tests::rng(5);
         for case in 0..60 {
-            let rows: Vec<Vec<(i32, i32)>> = (0..1 + (r() * 14.0) as usize)
-                .map(|_| {
-                    let mut row = Vec::new();
-                    let mut x = -10 + (r() * 6.0) as i32;
-                    while r() < 0.8 && x < 30 {
-                        let len = 1 + (r() * 12.0) as i32;
-                        row.push((x, x + len));
-                        x += len + 1 + (r() * 4.0) as i32;
-                    }
-                    row
-                })
-                .collect();
-            let f = Runs {
-                y0: (r() * 10.0) as i32 - 5,
-                rows,
-            };
+            let f = random_runs(&mut r, 14, (-10, 6, 30), (12, 4), 0.8);
             let cells: std::collections::HashSet<(i32, i32)> = texels(&f).into_iter().collect();
             let inside = |x: i32, y: i32, s: i32| {
                 (0..s).all(|dy| (0..s).all(|dx| cells.contains(&(x + dx, y + dy))))
