@@ -381,7 +381,7 @@ struct Layout {
     /// one did not, and its search resumes from there: the same places, found sooner.
     tried: Vec<FastMap<Runs, (i32, i32)>>,
     /// Per page, the charts on it, and where free squares of each core side fit once it
-    /// holds [`CORE_CHARTS`].
+    /// holds [`CORE_CHARTS`] and its searches have grown long ([`CORE_WORK`]).
     count: Vec<usize>,
     squares: Vec<FastMap<i32, Squares>>,
     spots: Vec<Option<Spot>>,
