@@ -141,7 +141,11 @@ impl FaceGeom {
             })
             .collect();
         let cos_crease = cfg.crease_angle.to_radians().cos();
-        let split = cfg.hard_edges && !flat_shaded(mesh, surface, topo);
+        let hard = if cfg.hard_edges {
+            hard_edges(mesh, surface, topo)
+        } else {
+            None
+        };
         let constraint = (0..nf as u32 * 3)
             .map(|h| {
                 let t = topo.twin[h as usize];
@@ -159,7 +163,7 @@ impl FaceGeom {
                 if cfg.crease_angle > 0.0 && dot(normal[f], normal[g]) < cos_crease {
                     return true;
                 }
-                if split && normals_split(mesh, surface, topo, h) {
+                if hard.as_ref().is_some_and(|hard| hard[h as usize]) {
                     return true;
                 }
                 if cfg.keep_uv_seams
@@ -217,25 +221,30 @@ fn normals_split(mesh: &Mesh, surface: &Surface, topo: &Topology, h: u32) -> boo
 /// Share of inner edges with split normals above which a mesh counts as flat-shaded.
 const FLAT_SHADED_SHARE: f64 = 0.5;
 
+/// Per surface half-edge, whether it is a hard edge (the input's normals split across it);
+/// `None` when the input has no normals or is flat-shaded (see [`flat_shaded`]).
+fn hard_edges(mesh: &Mesh, surface: &Surface, topo: &Topology) -> Option<Vec<bool>> {
+    mesh.normals.as_ref()?;
+    let split: Vec<bool> = (0..topo.twin.len() as u32)
+        .map(|h| normals_split(mesh, surface, topo, h))
+        .collect();
+    let (mut inner, mut hard) = (0usize, 0usize);
+    for (h, &t) in topo.twin.iter().enumerate() {
+        // Each inner edge once.
+        if t != NONE && t as usize > h {
+            inner += 1;
+            hard += usize::from(split[h]);
+        }
+    }
+    (hard as f64 <= FLAT_SHADED_SHARE * inner as f64).then_some(split)
+}
+
 /// Whether the input is flat-shaded: its normals split across most inner edges (every face
 /// its own normal), so they mark faceting, not the hard edges an artist chose. Seams on all of
 /// them would make nearly every triangle a chart (a flat-shaded spot: 4519 charts of 5856
 /// faces, 8.8 s); segmentation then goes by the geometry alone, as for a mesh without normals.
 pub fn flat_shaded(mesh: &Mesh, surface: &Surface, topo: &Topology) -> bool {
-    if mesh.normals.is_none() {
-        return false;
-    }
-    let (mut inner, mut split) = (0usize, 0usize);
-    for h in 0..topo.twin.len() as u32 {
-        let t = topo.twin[h as usize];
-        // Each inner edge once.
-        if t == NONE || t < h {
-            continue;
-        }
-        inner += 1;
-        split += usize::from(normals_split(mesh, surface, topo, h));
-    }
-    split as f64 > FLAT_SHADED_SHARE * inner as f64
+    mesh.normals.is_some() && hard_edges(mesh, surface, topo).is_none()
 }
 
 impl FaceGeom {
