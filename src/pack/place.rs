@@ -406,28 +406,14 @@ impl Squares {
         mask.clear();
         mask.resize(mw * rows, 0);
         // Row r of `mask` is anchor row y + runs.y0 - s + 1 + r; footprint row k widened
-        // leftwards lands on rows k ..= k + s - 1: each row the OR of the `s` widened rows
-        // at and below it, spread by doubling spans.
+        // leftwards lands on rows k ..= k + s - 1.
         for (k, row) in runs.rows.iter().enumerate() {
             for &(a, b) in row {
                 let at = &mut mask[k * mw..(k + 1) * mw];
                 super::raster::set_range(at, (a - lo) as usize, (b - lo + s - 1) as usize);
             }
         }
-        let mut span = 1usize;
-        while span < s as usize {
-            let d = span.min(s as usize - span);
-            for r in (d..rows).rev() {
-                let (below, here) = mask.split_at_mut(r * mw);
-                for (m, &w) in here[..mw]
-                    .iter_mut()
-                    .zip(&below[(r - d) * mw..(r - d + 1) * mw])
-                {
-                    *m |= w;
-                }
-            }
-            span += d;
-        }
+        super::raster::spread_rows(&mut mask, mw, s as usize);
         let ay0 = y + runs.y0 - s + 1;
         for r in 0..h + s as usize - 1 {
             let ay = ay0 + r as i32;

@@ -76,13 +76,6 @@ impl Runs {
         }
         let (x_lo, x_hi) = (x_lo - p, x_hi + p);
         let words = ((x_hi - x_lo) as usize).div_ceil(64);
-        let mut wide = vec![0u64; words * n];
-        for (k, row) in self.rows.iter().enumerate() {
-            let bits = &mut wide[k * words..(k + 1) * words];
-            for &(a, b) in row {
-                set_range(bits, (a - p - x_lo) as usize, (b + p - x_lo) as usize);
-            }
-        }
         let out_rows = n + 2 * p as usize;
         let mut canvas = Canvas {
             lo: [x_lo, self.y0 - p],
@@ -90,17 +83,14 @@ impl Runs {
             rows: out_rows,
             bits: vec![0; words * out_rows],
         };
-        // Source row k lands on output rows k ..= k + 2p.
-        for r in 0..out_rows {
-            let lo = r.saturating_sub(2 * p as usize);
-            let hi = r.min(n - 1);
-            let out = &mut canvas.bits[r * words..(r + 1) * words];
-            for k in lo..=hi {
-                for (o, &w) in out.iter_mut().zip(&wide[k * words..(k + 1) * words]) {
-                    *o |= w;
-                }
+        // Source row k, widened, lands on output rows k ..= k + 2p.
+        for (k, row) in self.rows.iter().enumerate() {
+            let bits = &mut canvas.bits[k * words..(k + 1) * words];
+            for &(a, b) in row {
+                set_range(bits, (a - p - x_lo) as usize, (b + p - x_lo) as usize);
             }
         }
+        spread_rows(&mut canvas.bits, words, 2 * p as usize + 1);
         canvas.into_runs()
     }
 
@@ -350,6 +340,28 @@ pub(crate) fn rasterize_polygon(poly: &[[f64; 2]], grow: f64) -> Runs {
         }
     }
     canvas.into_runs()
+}
+
+/// Rows of `words` words each, every row made the OR of the `span` rows at and before it
+/// (rows before the first count as empty), in place, by doubling spans: what stretches a
+/// bitmap's set bits `span - 1` rows further along.
+pub(crate) fn spread_rows(bits: &mut [u64], words: usize, span: usize) {
+    let rows = bits.len() / words.max(1);
+    let mut have = 1usize;
+    while have < span {
+        let d = have.min(span - have);
+        // Descending, so each row reads the row `d` before it as it was at this span.
+        for r in (d..rows).rev() {
+            let (before, here) = bits.split_at_mut(r * words);
+            for (m, &w) in here[..words]
+                .iter_mut()
+                .zip(&before[(r - d) * words..(r - d + 1) * words])
+            {
+                *m |= w;
+            }
+        }
+        have += d;
+    }
 }
 
 /// Sets bits `[a, b)` of a row.
