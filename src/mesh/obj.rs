@@ -42,7 +42,8 @@ pub struct ObjIndexing {
 
 struct RawFace {
     line: usize,
-    corners: Vec<Corner>,
+    /// The face's range of the parser's corner list.
+    corners: std::ops::Range<usize>,
     material: u32,
     group: u32,
 }
@@ -78,6 +79,9 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<Asset, MeshError> {
 
     let mut logical = String::new();
     let mut start_line = 0;
+    // Reused per statement: a scan's million lines should not cost a million allocations.
+    let mut nums: Vec<f64> = Vec::new();
+    let mut corners: Vec<Corner> = Vec::new();
     for (i, raw) in text.split('\n').enumerate() {
         let raw = raw.strip_suffix('\r').unwrap_or(raw);
         if logical.is_empty() {
@@ -89,9 +93,15 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<Asset, MeshError> {
             logical.push(' ');
             continue;
         }
-        logical.push_str(raw);
         let line_no = start_line;
-        let stmt = std::mem::take(&mut logical);
+        let joined;
+        let stmt = if logical.is_empty() {
+            raw
+        } else {
+            logical.push_str(raw);
+            joined = std::mem::take(&mut logical);
+            joined.as_str()
+        };
         let stmt = stmt.split('#').next().unwrap_or("").trim();
         if stmt.is_empty() {
             continue;
@@ -100,10 +110,9 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<Asset, MeshError> {
         let Some(keyword) = tokens.next() else {
             continue;
         };
-        let rest: Vec<&str> = tokens.collect();
         match keyword {
             "v" => {
-                let nums = parse_floats(&rest).map_err(|m| err(line_no, m))?;
+                parse_floats(tokens, &mut nums).map_err(|m| err(line_no, m))?;
                 match nums.len() {
                     3 | 4 => positions.push([nums[0], nums[1], nums[2]]),
                     6 | 7 => {
@@ -122,7 +131,7 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<Asset, MeshError> {
                 }
             }
             "vt" => {
-                let nums = parse_floats(&rest).map_err(|m| err(line_no, m))?;
+                parse_floats(tokens, &mut nums).map_err(|m| err(line_no, m))?;
                 match nums.len() {
                     1..=3 => texcoords.push([nums[0] as f32, *nums.get(1).unwrap_or(&0.0) as f32]),
                     n => {
@@ -134,7 +143,7 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<Asset, MeshError> {
                 }
             }
             "vn" => {
-                let nums = parse_floats(&rest).map_err(|m| err(line_no, m))?;
+                parse_floats(tokens, &mut nums).map_err(|m| err(line_no, m))?;
                 if nums.len() != 3 {
                     return Err(err(
                         line_no,
@@ -144,34 +153,34 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<Asset, MeshError> {
                 normals.push([nums[0] as f32, nums[1] as f32, nums[2] as f32]);
             }
             "f" | "fo" => {
-                if rest.len() < 3 {
+                let count = tokens.clone().count();
+                if count < 3 {
                     return Err(err(
                         line_no,
-                        format!("face has {} corners (at least 3 needed)", rest.len()),
+                        format!("face has {count} corners (at least 3 needed)"),
                     ));
                 }
                 let counts = [positions.len(), texcoords.len(), normals.len()];
-                let corners = rest
-                    .iter()
-                    .map(|t| parse_corner(t, counts))
-                    .collect::<Result<Vec<_>, _>>()
-                    .map_err(|m| err(line_no, m))?;
+                let first = corners.len();
+                for t in tokens {
+                    corners.push(parse_corner(t, counts).map_err(|m| err(line_no, m))?);
+                }
                 faces.push(RawFace {
                     line: line_no,
-                    corners,
+                    corners: first..corners.len(),
                     material,
                     group,
                 });
             }
             "o" | "g" => {
-                let name = rest.join(" ");
+                let name = tokens.collect::<Vec<_>>().join(" ");
                 group = intern(&mut groups, name);
             }
             "usemtl" => {
-                let name = rest.join(" ");
+                let name = tokens.collect::<Vec<_>>().join(" ");
                 material = intern(&mut materials, name);
             }
-            "mtllib" => mtllibs.extend(rest.iter().map(|s| s.to_string())),
+            "mtllib" => mtllibs.extend(tokens.map(|s| s.to_string())),
             // Smoothing groups, lines, points, free-form geometry and the rest carry nothing
             // the triangle stages use; real exporters emit them, so they are not errors.
             _ => {}
@@ -181,7 +190,7 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<Asset, MeshError> {
     // Indices were checked against the counts at the face's line for relative indices; forward
     // references are invalid OBJ, so check absolute ones against the final counts here too.
     for f in &faces {
-        for &(v, t, n) in &f.corners {
+        for &(v, t, n) in &corners[f.corners.clone()] {
             if v as usize >= positions.len() {
                 return Err(err(
                     f.line,
@@ -218,12 +227,8 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<Asset, MeshError> {
         colors.resize(positions.len(), [1.0; 4]);
     }
 
-    let any_uv = faces
-        .iter()
-        .any(|f| f.corners.iter().any(|c| c.1.is_some()));
-    let any_normal = faces
-        .iter()
-        .any(|f| f.corners.iter().any(|c| c.2.is_some()));
+    let any_uv = corners.iter().any(|c| c.1.is_some());
+    let any_normal = corners.iter().any(|c| c.2.is_some());
     let mut mesh = Mesh {
         materials,
         groups,
@@ -232,32 +237,32 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<Asset, MeshError> {
     let mut uv0 = Vec::new();
     let mut nrm = Vec::new();
     let mut col = Vec::new();
-    let mut unified: HashMap<Corner, u32> = HashMap::new();
+    let mut unified: crate::hash::FastMap<Corner, u32> = crate::hash::FastMap::default();
     let mut vertex_corner: Vec<Corner> = Vec::new();
     let mut tri_scratch = Vec::new();
+    let (mut ids, mut pts) = (Vec::new(), Vec::new());
     for f in &faces {
-        let ids: Vec<u32> = f
-            .corners
-            .iter()
-            .map(|&c| {
-                *unified.entry(c).or_insert_with(|| {
-                    let id = mesh.positions.len() as u32;
-                    vertex_corner.push(c);
-                    mesh.positions.push(positions[c.0 as usize]);
-                    if any_uv {
-                        uv0.push(c.1.map_or([0.0; 2], |t| texcoords[t as usize]));
-                    }
-                    if any_normal {
-                        nrm.push(c.2.map_or([0.0; 3], |n| normals[n as usize]));
-                    }
-                    if any_color {
-                        col.push(colors[c.0 as usize]);
-                    }
-                    id
-                })
+        let face = &corners[f.corners.clone()];
+        ids.clear();
+        ids.extend(face.iter().map(|&c| {
+            *unified.entry(c).or_insert_with(|| {
+                let id = mesh.positions.len() as u32;
+                vertex_corner.push(c);
+                mesh.positions.push(positions[c.0 as usize]);
+                if any_uv {
+                    uv0.push(c.1.map_or([0.0; 2], |t| texcoords[t as usize]));
+                }
+                if any_normal {
+                    nrm.push(c.2.map_or([0.0; 3], |n| normals[n as usize]));
+                }
+                if any_color {
+                    col.push(colors[c.0 as usize]);
+                }
+                id
             })
-            .collect();
-        let pts: Vec<[f64; 3]> = f.corners.iter().map(|c| positions[c.0 as usize]).collect();
+        }));
+        pts.clear();
+        pts.extend(face.iter().map(|c| positions[c.0 as usize]));
         tri_scratch.clear();
         triangulate(&pts, &mut tri_scratch);
         for t in &tri_scratch {
@@ -297,14 +302,19 @@ fn intern(names: &mut Vec<String>, name: String) -> u32 {
     }
 }
 
-fn parse_floats(tokens: &[&str]) -> Result<Vec<f64>, String> {
-    tokens
-        .iter()
-        .map(|t| {
+/// Parses every token as a number into `out` (cleared first).
+fn parse_floats<'a>(
+    tokens: impl Iterator<Item = &'a str>,
+    out: &mut Vec<f64>,
+) -> Result<(), String> {
+    out.clear();
+    for t in tokens {
+        out.push(
             t.parse::<f64>()
-                .map_err(|_| format!("`{t}` is not a number"))
-        })
-        .collect()
+                .map_err(|_| format!("`{t}` is not a number"))?,
+        );
+    }
+    Ok(())
 }
 
 /// Parses `v`, `v/vt`, `v//vn` or `v/vt/vn`, resolving negative (relative) indices against the
