@@ -442,33 +442,38 @@ pub fn write(path: &Path, asset: &Asset, out: &OutputMesh) -> Result<(), MeshErr
     let mut uv_ids: HashMap<[u32; 2], u32> = HashMap::new();
     let mut nrm_ids: HashMap<[u32; 3], u32> = HashMap::new();
     let (mut vlines, mut vtlines, mut vnlines) = (String::new(), String::new(), String::new());
-    let mut dedup_uv = |t: [f32; 2], vtlines: &mut String| {
+    // Texture coordinates in order of first use, written out once all are known.
+    let mut unique_uv: Vec<[f32; 2]> = Vec::new();
+    let mut dedup_uv = |t: [f32; 2]| {
         let next = uv_ids.len() as u32;
         *uv_ids.entry(t.map(f32::to_bits)).or_insert_with(|| {
-            let _ = writeln!(vtlines, "vt {} {}", t[0], t[1]);
+            unique_uv.push(t);
             next
         })
     };
     if let Some(ix) = indexing {
-        for (k, p) in ix.positions.iter().enumerate() {
-            let _ = write!(vlines, "v {} {} {}", p[0], p[1], p[2]);
+        vlines = lines(ix.positions.len(), |k, text| {
+            let p = ix.positions[k];
+            let _ = write!(text, "v {} {} {}", p[0], p[1], p[2]);
             if let Some(c) = &ix.colors {
-                let _ = write!(vlines, " {} {} {}", c[k][0], c[k][1], c[k][2]);
+                let _ = write!(text, " {} {} {}", c[k][0], c[k][1], c[k][2]);
             }
-            vlines.push('\n');
-        }
+            text.push('\n');
+        });
         if out.uv.is_none() {
-            for t in &ix.texcoords {
-                let _ = writeln!(vtlines, "vt {} {}", t[0], t[1]);
-            }
+            vtlines = lines(ix.texcoords.len(), |k, text| {
+                let t = ix.texcoords[k];
+                let _ = writeln!(text, "vt {} {}", t[0], t[1]);
+            });
         }
-        for n in &ix.normals {
-            let _ = writeln!(vnlines, "vn {} {} {}", n[0], n[1], n[2]);
-        }
+        vnlines = lines(ix.normals.len(), |k, text| {
+            let n = ix.normals[k];
+            let _ = writeln!(text, "vn {} {} {}", n[0], n[1], n[2]);
+        });
         for (o, &src) in out.vertex_source.iter().enumerate() {
             let (p, t, n) = ix.corners[src as usize];
             let t = match &out.uv {
-                Some(uv) => Some(dedup_uv(uv[o], &mut vtlines)),
+                Some(uv) => Some(dedup_uv(uv[o])),
                 None => t,
             };
             corner_ids.push((p, t, n));
@@ -491,7 +496,7 @@ pub fn write(path: &Path, asset: &Asset, out: &OutputMesh) -> Result<(), MeshErr
                 Some(uv) => Some(uv[o]),
                 None => mesh.uv_sets.first().map(|set| set[src]),
             };
-            let tid = t.map(|t| dedup_uv(t, &mut vtlines));
+            let tid = t.map(&mut dedup_uv);
             let nid = mesh.normals.as_ref().map(|nr| {
                 let n = nr[src];
                 let next = nrm_ids.len() as u32;
@@ -503,24 +508,38 @@ pub fn write(path: &Path, asset: &Asset, out: &OutputMesh) -> Result<(), MeshErr
             corner_ids.push((pid, tid, nid));
         }
     }
+    if !unique_uv.is_empty() {
+        vtlines = lines(unique_uv.len(), |k, text| {
+            let t = unique_uv[k];
+            let _ = writeln!(text, "vt {} {}", t[0], t[1]);
+        });
+    }
     text.push_str(&vlines);
     text.push_str(&vtlines);
     text.push_str(&vnlines);
 
-    let (mut cur_group, mut cur_mat) = (u32::MAX, u32::MAX);
-    for (f, &src_face) in out.faces.iter().zip(&out.face_source) {
+    // A face line is preceded by `g` or `usemtl` where its group or material differs from the
+    // previous face's, so each face can be written on its own.
+    let face_lines = lines(out.faces.len(), |i, text| {
+        let f = &out.faces[i];
+        let src_face = out.face_source[i];
+        let (cur_group, cur_mat) = match i.checked_sub(1) {
+            Some(prev) => {
+                let s = out.face_source[prev] as usize;
+                (mesh.face_group[s], mesh.face_material[s])
+            }
+            None => (u32::MAX, u32::MAX),
+        };
         let g = mesh.face_group[src_face as usize];
         if g != cur_group {
-            cur_group = g;
             let name = mesh.groups.get(g as usize).map_or("", String::as_str);
             let _ = writeln!(text, "g {}", if name.is_empty() { "default" } else { name });
         }
         let m = mesh.face_material[src_face as usize];
-        if m != cur_mat {
-            cur_mat = m;
-            if let Some(name) = mesh.materials.get(m as usize).filter(|n| !n.is_empty()) {
-                let _ = writeln!(text, "usemtl {name}");
-            }
+        if m != cur_mat
+            && let Some(name) = mesh.materials.get(m as usize).filter(|n| !n.is_empty())
+        {
+            let _ = writeln!(text, "usemtl {name}");
         }
         // A face writes texture or normal indices only if all three corners have them.
         let c = f.map(|v| corner_ids[v as usize]);
@@ -537,8 +556,30 @@ pub fn write(path: &Path, asset: &Asset, out: &OutputMesh) -> Result<(), MeshErr
             };
         }
         text.push('\n');
-    }
+    });
+    text.push_str(&face_lines);
     super::write_atomically(path, text.as_bytes())
+}
+
+/// Items per parallel block of [`lines`]: fixed, so the blocks never depend on the thread
+/// count (the text does not either way).
+const LINES_BLOCK: usize = 4096;
+
+/// The text `line` writes for items `0..n`, in order, written in parallel blocks: formatting
+/// numbers is most of an OBJ writer's time.
+fn lines(n: usize, line: impl Fn(usize, &mut String) + Sync) -> String {
+    use rayon::prelude::*;
+    let blocks: Vec<String> = (0..n.div_ceil(LINES_BLOCK))
+        .into_par_iter()
+        .map(|b| {
+            let mut text = String::with_capacity(LINES_BLOCK * 32);
+            for i in b * LINES_BLOCK..((b + 1) * LINES_BLOCK).min(n) {
+                line(i, &mut text);
+            }
+            text
+        })
+        .collect();
+    blocks.concat()
 }
 
 #[cfg(test)]
