@@ -265,16 +265,48 @@ struct ChartState {
     area: f64,
     perimeter: f64,
     seed: u32,
+    /// The mean normal and roundness of the sums above, kept with them: every candidate face
+    /// is priced against them, many times per face added.
+    mean: [f64; 3],
+    roundness: f64,
 }
 
 impl ChartState {
+    fn new(seed: u32) -> ChartState {
+        let mut st = ChartState {
+            normal_sum: [0.0; 3],
+            area: 0.0,
+            perimeter: 0.0,
+            seed,
+            mean: [0.0; 3],
+            roundness: 0.0,
+        };
+        st.update();
+        st
+    }
+
     fn mean_normal(&self) -> [f64; 3] {
+        self.mean
+    }
+
+    /// Recomputes the derived terms after the sums changed.
+    fn update(&mut self) {
         let l = norm(self.normal_sum);
-        if l > 0.0 {
+        self.mean = if l > 0.0 {
             self.normal_sum.map(|x| x / l)
         } else {
             [0.0, 0.0, 1.0]
-        }
+        };
+        self.roundness = roundness(self.perimeter, self.area);
+    }
+}
+
+/// Perimeter² over 4π·area: 1 for a disk, larger the less round (1 for no area).
+fn roundness(p: f64, a: f64) -> f64 {
+    if a > 0.0 {
+        p * p / (4.0 * std::f64::consts::PI * a)
+    } else {
+        1.0
     }
 }
 
@@ -337,16 +369,8 @@ impl Grower<'_> {
             return None;
         }
         let normal_term = (1.0 - cos) / (1.0 - self.cos_max).max(1e-9);
-        let (a0, p0) = (st.area, st.perimeter);
-        let (a1, p1) = (a0 + g.area[f as usize], p0 + l_out - l_in);
-        let round = |p: f64, a: f64| {
-            if a > 0.0 {
-                p * p / (4.0 * std::f64::consts::PI * a)
-            } else {
-                1.0
-            }
-        };
-        let round_term = (1.0 - round(p0, a0) / round(p1, a1).max(1e-12)).max(0.0);
+        let (a1, p1) = (st.area + g.area[f as usize], st.perimeter + l_out - l_in);
+        let round_term = (1.0 - st.roundness / roundness(p1, a1).max(1e-12)).max(0.0);
         let seam_term = (l_out - l_in) / (l_out + l_in);
         Some(
             self.cfg.normal_weight * normal_term
@@ -373,6 +397,7 @@ impl Grower<'_> {
         add_scaled(&mut st.normal_sum, n, a.max(1e-300));
         st.area += a;
         st.perimeter += l_all - 2.0 * l_in;
+        st.update();
     }
 
     fn push_neighbours(&self, f: u32, heap: &mut BinaryHeap<Candidate>) {
@@ -398,12 +423,7 @@ impl Grower<'_> {
 
     fn start_chart(&mut self, seed: u32) -> u32 {
         let c = self.charts.len() as u32;
-        self.charts.push(ChartState {
-            normal_sum: [0.0; 3],
-            area: 0.0,
-            perimeter: 0.0,
-            seed,
-        });
+        self.charts.push(ChartState::new(seed));
         self.add(seed, c);
         c
     }
@@ -482,6 +502,8 @@ fn deepest_unassigned(face_chart: &[u32], twin: &[u32]) -> Vec<u32> {
     let mut region = vec![NONE; nf];
     let mut seeds = Vec::new();
     let mut queue = std::collections::VecDeque::new();
+    // Each face's position in its region's member list (valid while that region is swept).
+    let mut local = vec![NONE; nf];
     for start in 0..nf as u32 {
         if face_chart[start as usize] != NONE || region[start as usize] != NONE {
             continue;
@@ -508,8 +530,9 @@ fn deepest_unassigned(face_chart: &[u32], twin: &[u32]) -> Vec<u32> {
         // Breadth-first from its border faces.
         let mut depth = vec![u32::MAX; 0];
         depth.resize(members.len(), u32::MAX);
-        let local: crate::hash::FastMap<u32, usize> =
-            members.iter().enumerate().map(|(i, &f)| (f, i)).collect();
+        for (i, &f) in members.iter().enumerate() {
+            local[f as usize] = i as u32;
+        }
         queue.clear();
         for (i, &f) in members.iter().enumerate() {
             let border = (0..3).any(|k| {
@@ -532,7 +555,8 @@ fn deepest_unassigned(face_chart: &[u32], twin: &[u32]) -> Vec<u32> {
             for k in 0..3 {
                 let t = twin[(f * 3 + k) as usize];
                 if t != NONE
-                    && let Some(&j) = local.get(&(t / 3))
+                    && region[(t / 3) as usize] == rid
+                    && let j = local[(t / 3) as usize] as usize
                     && depth[j] == u32::MAX
                 {
                     depth[j] = depth[i] + 1;
