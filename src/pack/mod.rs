@@ -177,8 +177,10 @@ pub struct Placement {
 /// A chart at one scale and turn, ready to place.
 struct Oriented {
     angle: f64,
-    /// Chart-local texel coordinates of its vertices.
-    local: Vec<[f64; 2]>,
+    /// Scale and the turned chart's lower-left corner, which place its vertices at
+    /// chart-local texel coordinates ([`Oriented::local`]).
+    scale: f64,
+    lo: [f64; 2],
     /// What must land on free texels.
     test: Runs,
     /// What the page keeps taken once placed.
@@ -192,6 +194,16 @@ struct Oriented {
 }
 
 impl Oriented {
+    /// Chart-local texel coordinates of vertex `v`: needed for the raster's outline and for
+    /// the chosen orientation's final UVs, not for every orientation the search tries.
+    fn local(&self, shape: &ChartShape, v: u32) -> [f64; 2] {
+        let q = rotate(shape.uv[v as usize], self.angle);
+        [
+            (q[0] - self.lo[0]) * self.scale + EDGE,
+            (q[1] - self.lo[1]) * self.scale + EDGE,
+        ]
+    }
+
     fn core(&self) -> Option<[i32; 3]> {
         *self.core.get_or_init(|| {
             let cells =
@@ -233,20 +245,25 @@ const CORE_CHARTS: usize = 32;
 const EDGE: f64 = 0.01;
 
 fn orient(shape: &ChartShape, angle: f64, scale: f64, cfg: &PackConfig) -> Oriented {
-    let q: Vec<[f64; 2]> = shape.uv.iter().map(|&p| rotate(p, angle)).collect();
-    let lo = q
-        .iter()
-        .fold([f64::INFINITY; 2], |m, p| [m[0].min(p[0]), m[1].min(p[1])]);
-    let local: Vec<[f64; 2]> = q
-        .iter()
-        .map(|p| [(p[0] - lo[0]) * scale + EDGE, (p[1] - lo[1]) * scale + EDGE])
-        .collect();
+    let lo = shape.uv.iter().fold([f64::INFINITY; 2], |m, &p| {
+        let q = rotate(p, angle);
+        [m[0].min(q[0]), m[1].min(q[1])]
+    });
+    let mut o = Oriented {
+        angle,
+        scale,
+        lo,
+        test: Runs::default(),
+        store: Runs::default(),
+        bounds: [0; 4],
+        core: std::sync::OnceLock::new(),
+    };
     let raw = if shape.boundary.len() >= 3 {
-        let poly: Vec<[f64; 2]> = shape.boundary.iter().map(|&v| local[v as usize]).collect();
+        let poly: Vec<[f64; 2]> = shape.boundary.iter().map(|&v| o.local(shape, v)).collect();
         raster::rasterize_polygon(&poly, GROW)
     } else {
         raster::rasterize(
-            shape.faces.iter().map(|f| f.map(|v| local[v as usize])),
+            shape.faces.iter().map(|f| f.map(|v| o.local(shape, v))),
             GROW,
         )
     };
@@ -258,14 +275,8 @@ fn orient(shape: &ChartShape, angle: f64, scale: f64, cfg: &PackConfig) -> Orien
     } else {
         (raw, grown)
     };
-    Oriented {
-        angle,
-        local,
-        test,
-        store,
-        bounds,
-        core: std::sync::OnceLock::new(),
-    }
+    (o.test, o.store, o.bounds) = (test, store, bounds);
+    o
 }
 
 /// Turns tried for a chart.
@@ -699,11 +710,13 @@ pub fn pack(charts: &[ChartShape], cfg: &PackConfig) -> Result<Atlas, PackError>
     let inv = 1.0 / n as f64;
     let mut uv = Vec::with_capacity(charts.len());
     let mut placements = Vec::with_capacity(charts.len());
-    for (o, sp) in oriented.iter().zip(&spots) {
+    for ((o, sp), shape) in oriented.iter().zip(&spots).zip(charts) {
         uv.push(
-            o.local
-                .iter()
-                .map(|p| [(sp.x as f64 + p[0]) * inv, (sp.y as f64 + p[1]) * inv])
+            (0..shape.uv.len() as u32)
+                .map(|v| {
+                    let p = o.local(shape, v);
+                    [(sp.x as f64 + p[0]) * inv, (sp.y as f64 + p[1]) * inv]
+                })
                 .collect(),
         );
         placements.push(Placement {
