@@ -315,6 +315,9 @@ impl Refiner {
     }
 }
 
+/// An L-BFGS curvature pair: step s, gradient change y, and ρ = 1 / yᵀs.
+type Pair = (Vec<[f64; 2]>, Vec<[f64; 2]>, f64);
+
 fn lbfgs(
     tris: &[Tri],
     precond: Option<&Precond>,
@@ -330,8 +333,14 @@ fn lbfgs(
         return None;
     }
     const M: usize = 8;
-    let mut s_hist: Vec<Vec<[f64; 2]>> = Vec::new();
-    let mut y_hist: Vec<Vec<[f64; 2]>> = Vec::new();
+    // Curvature pairs (s, y) with ρ = 1 / yᵀs, oldest first. A pair's vectors are reused
+    // once it leaves the history, as are the direction, trial point and new gradient: a
+    // large chart's iteration would otherwise allocate (and the kernel zero) several
+    // chart-sized vectors.
+    let mut hist: std::collections::VecDeque<Pair> = std::collections::VecDeque::with_capacity(M);
+    let (mut spare_s, mut spare_y) = (Vec::new(), Vec::new());
+    let (mut q, mut trial, mut gn) = (Vec::new(), Vec::new(), vec![[0.0; 2]; n]);
+    let mut alpha = [0.0; M];
     let dotv = |a: &[[f64; 2]], b: &[[f64; 2]]| {
         a.iter()
             .zip(b)
@@ -341,13 +350,12 @@ fn lbfgs(
     let f0 = fx;
     for _ in 0..iterations {
         // Two-loop recursion for the L-BFGS direction.
-        let mut q: Vec<[f64; 2]> = g.clone();
-        let k = s_hist.len();
-        let mut alpha = vec![0.0; k];
+        q.clone_from(&g);
+        let k = hist.len();
         for i in (0..k).rev() {
-            let rho = 1.0 / dotv(&y_hist[i], &s_hist[i]);
-            alpha[i] = rho * dotv(&s_hist[i], &q);
-            for (qj, yj) in q.iter_mut().zip(&y_hist[i]) {
+            let (s_i, y_i, rho) = &hist[i];
+            alpha[i] = rho * dotv(s_i, &q);
+            for (qj, yj) in q.iter_mut().zip(y_i) {
                 qj[0] -= alpha[i] * yj[0];
                 qj[1] -= alpha[i] * yj[1];
             }
@@ -355,18 +363,18 @@ fn lbfgs(
         // Initial inverse Hessian: γ K⁻¹ (or γ I without the Laplacian), γ from the newest
         // curvature pair (the secant condition sᵀ(K/γ)s = sᵀy); the first step is scaled to
         // unit length.
-        let newest = k.checked_sub(1);
+        let newest = hist.back();
         match precond {
             Some(p) => {
                 p.apply(&mut q);
-                if let Some(j) = newest {
-                    let gamma = p.quadratic(&s_hist[j]) / dotv(&s_hist[j], &y_hist[j]);
+                if let Some((s_j, y_j, _)) = newest {
+                    let gamma = p.quadratic(s_j) / dotv(s_j, y_j);
                     q.iter_mut().for_each(|v| *v = [v[0] * gamma, v[1] * gamma]);
                 }
             }
             None => {
-                if let Some(j) = newest {
-                    let gamma = dotv(&s_hist[j], &y_hist[j]) / dotv(&y_hist[j], &y_hist[j]);
+                if let Some((s_j, y_j, _)) = newest {
+                    let gamma = dotv(s_j, y_j) / dotv(y_j, y_j);
                     q.iter_mut().for_each(|v| *v = [v[0] * gamma, v[1] * gamma]);
                 }
             }
@@ -375,64 +383,67 @@ fn lbfgs(
             let qn = dotv(&q, &q).sqrt().max(1e-300);
             q.iter_mut().for_each(|v| *v = [v[0] / qn, v[1] / qn]);
         }
-        for i in 0..k {
-            let rho = 1.0 / dotv(&y_hist[i], &s_hist[i]);
-            let beta = rho * dotv(&y_hist[i], &q);
-            for (qj, sj) in q.iter_mut().zip(&s_hist[i]) {
+        for (i, (s_i, y_i, rho)) in hist.iter().enumerate() {
+            let beta = rho * dotv(y_i, &q);
+            for (qj, sj) in q.iter_mut().zip(s_i) {
                 qj[0] += sj[0] * (alpha[i] - beta);
                 qj[1] += sj[1] * (alpha[i] - beta);
             }
         }
-        let dir: Vec<[f64; 2]> = q.iter().map(|v| [-v[0], -v[1]]).collect();
-        let slope = dotv(&g, &dir);
+        // The direction is −q.
+        q.iter_mut().for_each(|v| *v = [-v[0], -v[1]]);
+        let dir = &q;
+        let slope = dotv(&g, dir);
         if slope >= 0.0 {
             // Not a descent direction: restart from steepest descent.
-            s_hist.clear();
-            y_hist.clear();
+            hist.clear();
             continue;
         }
         // Step: at most 90% of the way to the first flip, then Armijo backtracking.
-        let mut step = (0.9 * max_step(tris, &x, &dir)).min(1.0);
-        let mut accepted = None;
+        let mut step = (0.9 * max_step(tris, &x, dir)).min(1.0);
+        let mut accepted = false;
         for _ in 0..30 {
-            let trial: Vec<[f64; 2]> = x
-                .iter()
-                .zip(&dir)
-                .map(|(p, d)| [p[0] + step * d[0], p[1] + step * d[1]])
-                .collect();
+            trial.clear();
+            trial.extend(
+                x.iter()
+                    .zip(dir)
+                    .map(|(p, d)| [p[0] + step * d[0], p[1] + step * d[1]]),
+            );
             let ft = energy(tris, &trial, eps);
             if ft.is_finite() && ft <= fx + 1e-4 * step * slope {
-                accepted = Some((trial, ft));
+                accepted = true;
                 break;
             }
             step *= 0.5;
         }
-        let Some((xn, _)) = accepted else {
+        if !accepted {
             break;
-        };
-        let mut gn = vec![[0.0; 2]; n];
-        let fn_ = gradient(tris, &xn, eps, &mut gn);
-        let s: Vec<[f64; 2]> = xn
-            .iter()
-            .zip(&x)
-            .map(|(a, b)| [a[0] - b[0], a[1] - b[1]])
-            .collect();
-        let y: Vec<[f64; 2]> = gn
-            .iter()
-            .zip(&g)
-            .map(|(a, b)| [a[0] - b[0], a[1] - b[1]])
-            .collect();
-        let converged = (fx - fn_).abs() <= 1e-9 * fx.abs().max(1e-300);
-        if dotv(&s, &y) > 1e-300 {
-            if s_hist.len() == M {
-                s_hist.remove(0);
-                y_hist.remove(0);
-            }
-            s_hist.push(s);
-            y_hist.push(y);
         }
-        x = xn;
-        g = gn;
+        let fn_ = gradient(tris, &trial, eps, &mut gn);
+        let (mut s, mut y) = (std::mem::take(&mut spare_s), std::mem::take(&mut spare_y));
+        s.clear();
+        s.extend(
+            trial
+                .iter()
+                .zip(&x)
+                .map(|(a, b)| [a[0] - b[0], a[1] - b[1]]),
+        );
+        y.clear();
+        y.extend(gn.iter().zip(&g).map(|(a, b)| [a[0] - b[0], a[1] - b[1]]));
+        let converged = (fx - fn_).abs() <= 1e-9 * fx.abs().max(1e-300);
+        let sy = dotv(&s, &y);
+        if sy > 1e-300 {
+            if hist.len() == M
+                && let Some((old_s, old_y, _)) = hist.pop_front()
+            {
+                (spare_s, spare_y) = (old_s, old_y);
+            }
+            hist.push_back((s, y, 1.0 / sy));
+        } else {
+            (spare_s, spare_y) = (s, y);
+        }
+        std::mem::swap(&mut x, &mut trial);
+        std::mem::swap(&mut g, &mut gn);
         fx = fn_;
         if converged {
             break;
