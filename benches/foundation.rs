@@ -58,3 +58,25 @@ fn clean_and_topology_bunny(b: divan::Bencher) {
         Topology::build(&s.faces, s.positions.len()).expect("manifold")
     });
 }
+
+/// Writing an unwrapped-sized OBJ: the bunny with a UV per vertex (its positions' x and y),
+/// so positions, texture coordinates and faces are all formatted, into the system's temp
+/// folder.
+#[divan::bench(sample_count = 10)]
+fn write_bunny_obj(b: divan::Bencher) {
+    let Some(p) = corpus("stanford-bunny.obj") else {
+        return;
+    };
+    let a = mesh::load(&p).expect("bunny loads");
+    let mut out = mesh::OutputMesh::identity(&a.mesh);
+    out.uv = Some(
+        a.mesh
+            .positions
+            .iter()
+            .map(|q| [q[0] as f32, q[1] as f32])
+            .collect(),
+    );
+    let dst = std::env::temp_dir().join(format!("unfold-bench-{}.obj", std::process::id()));
+    b.bench(|| mesh::write(&dst, &a, &out, mesh::WriteOptions::default()).expect("written"));
+    let _ = std::fs::remove_file(&dst);
+}

@@ -6,11 +6,11 @@
 //! separate position/uv/normal indices became unified vertices. `tobj` reports a bare enum
 //! without a line and silently reindexes, so the cleanup report could not point at the file.
 
-use std::collections::HashMap;
 use std::fmt::Write as _;
 use std::path::Path;
 
 use super::{Asset, Mesh, MeshError, Origin, OutputMesh};
+use crate::hash::FastMap;
 
 /// A face corner as written: 0-based indices into positions, texcoords and normals.
 type Corner = (u32, Option<u32>, Option<u32>);
@@ -237,7 +237,7 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<Asset, MeshError> {
     let mut uv0 = Vec::new();
     let mut nrm = Vec::new();
     let mut col = Vec::new();
-    let mut unified: crate::hash::FastMap<Corner, u32> = crate::hash::FastMap::default();
+    let mut unified: FastMap<Corner, u32> = FastMap::default();
     let mut vertex_corner: Vec<Corner> = Vec::new();
     let mut tri_scratch = Vec::new();
     let (mut ids, mut pts) = (Vec::new(), Vec::new());
@@ -438,9 +438,9 @@ pub fn write(path: &Path, asset: &Asset, out: &OutputMesh) -> Result<(), MeshErr
     };
 
     let mut corner_ids: Vec<Corner> = Vec::with_capacity(out.vertex_source.len());
-    let mut pos_ids: HashMap<[u64; 3], u32> = HashMap::new();
-    let mut uv_ids: HashMap<[u32; 2], u32> = HashMap::new();
-    let mut nrm_ids: HashMap<[u32; 3], u32> = HashMap::new();
+    let mut pos_ids: FastMap<[u64; 3], u32> = FastMap::default();
+    let mut uv_ids: FastMap<[u32; 2], u32> = FastMap::default();
+    let mut nrm_ids: FastMap<[u32; 3], u32> = FastMap::default();
     let (mut vlines, mut vtlines, mut vnlines) = (String::new(), String::new(), String::new());
     // Texture coordinates in order of first use, written out once all are known.
     let mut unique_uv: Vec<[f32; 2]> = Vec::new();
