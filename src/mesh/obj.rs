@@ -630,4 +630,55 @@ mod tests {
             .to_string();
         assert!(e.contains("index 0"), "{e}");
     }
+
+    #[test]
+    fn written_faces_keep_their_groups_and_materials() {
+        // Groups and materials switching at irregular faces, across the writer's parallel
+        // blocks, with UVs per vertex: reading the written file back gives every face its
+        // own group, material, corners and UVs.
+        let n = 3 * LINES_BLOCK + 17;
+        let mut src = String::new();
+        for i in 0..n + 2 {
+            let _ = writeln!(src, "v {i} {} 0", i % 7);
+        }
+        for i in 0..n {
+            if i % 1000 == 0 || i == LINES_BLOCK {
+                let _ = writeln!(src, "g part{}", i / 1000);
+            }
+            if i % 777 == 0 || i == 2 * LINES_BLOCK - 1 {
+                let _ = writeln!(src, "usemtl m{}", (i / 777) % 3);
+            }
+            let _ = writeln!(src, "f {} {} {}", i + 1, i + 2, i + 3);
+        }
+        let a = parse_str(&src).unwrap();
+        let uv: Vec<[f32; 2]> = (0..a.mesh.positions.len())
+            .map(|v| [v as f32 / 8.0, (v % 5) as f32])
+            .collect();
+        let out = OutputMesh {
+            uv: Some(uv.clone()),
+            ..OutputMesh::identity(&a.mesh)
+        };
+        let path =
+            std::env::temp_dir().join(format!("unfold-obj-groups-{}.obj", std::process::id()));
+        write(&path, &a, &out).unwrap();
+        let bytes = std::fs::read(&path).unwrap();
+        let _ = std::fs::remove_file(&path);
+        let b = parse(&path, &bytes).unwrap();
+        assert_eq!(b.mesh.faces.len(), n);
+        let names = |m: &Mesh, f: usize| {
+            (
+                m.groups[m.face_group[f] as usize].clone(),
+                m.materials[m.face_material[f] as usize].clone(),
+            )
+        };
+        for f in 0..n {
+            assert_eq!(names(&b.mesh, f), names(&a.mesh, f), "face {f}");
+            let corner = |m: &Mesh, k: usize| m.positions[m.faces[f][k] as usize];
+            let tex = |m: &Mesh, k: usize| m.uv_sets[0][m.faces[f][k] as usize];
+            for k in 0..3 {
+                assert_eq!(corner(&b.mesh, k), corner(&a.mesh, k), "face {f}");
+                assert_eq!(tex(&b.mesh, k), uv[a.mesh.faces[f][k] as usize], "face {f}");
+            }
+        }
+    }
 }
