@@ -380,23 +380,69 @@ impl Topology {
 /// V − E + F of a face list taken by its indices alone, with no manifold requirement: what a
 /// file's connectivity says before cleanup. Vertices are those referenced by a face.
 pub fn raw_euler(faces: &[[u32; 3]]) -> (usize, usize, i64) {
-    let mut edges: Vec<(u32, u32)> = faces
+    let n = faces
         .iter()
-        .flat_map(|t| (0..3).map(move |i| (t[i].min(t[(i + 1) % 3]), t[i].max(t[(i + 1) % 3]))))
-        .filter(|(a, b)| a != b)
-        .collect();
-    edges.sort_unstable();
-    edges.dedup();
-    let mut verts: Vec<u32> = faces.iter().flatten().copied().collect();
-    verts.sort_unstable();
-    verts.dedup();
-    let euler = verts.len() as i64 - edges.len() as i64 + faces.len() as i64;
-    (verts.len(), edges.len(), euler)
+        .flatten()
+        .map(|&v| v as usize + 1)
+        .max()
+        .unwrap_or(0);
+    let mut used = vec![false; n];
+    faces
+        .iter()
+        .flatten()
+        .for_each(|&v| used[v as usize] = true);
+    let verts = used.iter().filter(|&&u| u).count();
+    // Distinct edges: each edge's larger vertex, bucketed by its smaller one (a counting
+    // sort, as in `edge_runs`), then counted per bucket.
+    let edge = |t: &[u32; 3], i: usize| {
+        let (a, b) = (t[i], t[(i + 1) % 3]);
+        (a.min(b) as usize, a.max(b))
+    };
+    let mut start = vec![0u32; n + 1];
+    for t in faces {
+        for i in 0..3 {
+            let (lo, hi) = edge(t, i);
+            if lo as u32 != hi {
+                start[lo + 1] += 1;
+            }
+        }
+    }
+    for v in 0..n {
+        start[v + 1] += start[v];
+    }
+    let mut fill = start.clone();
+    let mut his = vec![0u32; start[n] as usize];
+    for t in faces {
+        for i in 0..3 {
+            let (lo, hi) = edge(t, i);
+            if lo as u32 != hi {
+                his[fill[lo] as usize] = hi;
+                fill[lo] += 1;
+            }
+        }
+    }
+    let mut edges = 0;
+    for v in 0..n {
+        let bucket = &mut his[start[v] as usize..start[v + 1] as usize];
+        bucket.sort_unstable();
+        edges += bucket.chunk_by(|a, b| a == b).count();
+    }
+    let euler = verts as i64 - edges as i64 + faces.len() as i64;
+    (verts, edges, euler)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn raw_euler_counts_distinct_vertices_and_edges() {
+        // Two triangles sharing an edge, one repeated, one collapsed, an unused vertex id.
+        let faces = [[0, 1, 2], [2, 1, 3], [0, 1, 2], [3, 3, 5]];
+        // Vertices 0, 1, 2, 3, 5; edges 01 12 20 13 32 35.
+        assert_eq!(raw_euler(&faces), (5, 6, 5 - 6 + 4));
+        assert_eq!(raw_euler(&[]), (0, 0, 0));
+    }
 
     #[test]
     fn edge_runs_sort_by_key_then_half_edge() {
