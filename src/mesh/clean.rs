@@ -418,8 +418,13 @@ fn weld(positions: &[[f64; 3]], finite: &[bool], distance: f64) -> (Vec<u32>, Ve
     let mut points: Vec<[f64; 3]> = Vec::new();
     let mut non_finite_points = Vec::new();
     if distance > 0.0 {
-        let cell = distance;
-        let key = |p: [f64; 3]| p.map(|c| (c / cell).floor() as i64);
+        // Cells twice the distance wide: a point's neighbours within the distance lie in the
+        // cells its box of half-width 1.01 × distance (the margin for rounding) overlaps,
+        // two per axis nearly always, 8 lookups where cells of the distance took 27.
+        let cell = 2.0 * distance;
+        let at = |c: f64| (c / cell).floor() as i64;
+        let key = |p: [f64; 3]| p.map(at);
+        let reach = 1.01 * distance;
         let mut grid: FastMap<[i64; 3], Vec<u32>> = FastMap::default();
         for (i, &p) in positions.iter().enumerate() {
             if !finite[i] {
@@ -427,11 +432,12 @@ fn weld(positions: &[[f64; 3]], finite: &[bool], distance: f64) -> (Vec<u32>, Ve
                 continue;
             }
             let k = key(p);
+            let (lo, hi) = (p.map(|c| at(c - reach)), p.map(|c| at(c + reach)));
             let mut best: Option<u32> = None;
-            for dx in -1..=1 {
-                for dy in -1..=1 {
-                    for dz in -1..=1 {
-                        if let Some(cands) = grid.get(&[k[0] + dx, k[1] + dy, k[2] + dz]) {
+            for x in lo[0]..=hi[0] {
+                for y in lo[1]..=hi[1] {
+                    for z in lo[2]..=hi[2] {
+                        if let Some(cands) = grid.get(&[x, y, z]) {
                             for &q in cands {
                                 if dist2(points[q as usize], p) <= distance * distance
                                     && best.is_none_or(|b| q < b)
@@ -479,6 +485,58 @@ fn weld(positions: &[[f64; 3]], finite: &[bool], distance: f64) -> (Vec<u32>, Ve
 mod tests {
     use super::*;
     use crate::mesh::topology::Topology;
+
+    #[test]
+    fn weld_joins_each_vertex_to_the_first_point_within_the_distance() {
+        // Clusters of points at 0.3-1.6 × the distance from a centre, centres on and beside
+        // cell boundaries: the grid must find exactly what a brute-force scan finds.
+        let d = 0.1;
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut rnd = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut pos = Vec::new();
+        for c in 0..60 {
+            let centre = [
+                c as f64 * 0.2,
+                (c % 7) as f64 * 0.2 + 0.1 * (c % 2) as f64,
+                0.05,
+            ];
+            pos.push(centre);
+            for _ in 0..4 {
+                let (r, a, b) = (
+                    d * (0.3 + 1.3 * rnd()),
+                    rnd() * std::f64::consts::TAU,
+                    rnd() * std::f64::consts::PI,
+                );
+                pos.push([
+                    centre[0] + r * a.cos() * b.sin(),
+                    centre[1] + r * a.sin() * b.sin(),
+                    centre[2] + r * b.cos(),
+                ]);
+            }
+        }
+        let finite = vec![true; pos.len()];
+        let (point_of, points) = weld(&pos, &finite, d);
+        let mut want_points: Vec<[f64; 3]> = Vec::new();
+        for (i, &p) in pos.iter().enumerate() {
+            let q = want_points.iter().position(|&q| dist2(q, p) <= d * d);
+            let q = q.unwrap_or_else(|| {
+                want_points.push(p);
+                want_points.len() - 1
+            });
+            assert_eq!(point_of[i] as usize, q, "vertex {i}");
+        }
+        assert_eq!(points, want_points);
+        assert!(
+            points.len() > 60 && points.len() < pos.len(),
+            "{}",
+            points.len()
+        );
+    }
 
     fn tetrahedron() -> (Vec<[f64; 3]>, Vec<[u32; 3]>) {
         let p = vec![
