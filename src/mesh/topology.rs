@@ -176,35 +176,47 @@ pub(crate) fn edge_key(a: u32, b: u32) -> u64 {
 /// fifth of the time of a comparison sort of the whole table, which cleanup, topology and
 /// every chart's cut each build.
 pub(crate) fn edge_runs(faces: &[[u32; 3]]) -> Vec<(u64, u32)> {
-    let lo_of = |h: u32| {
-        let (a, b) = endpoints(faces, h);
-        a.min(b) as usize
-    };
+    let (start, mut out) = by_smaller_vertex(faces, |h, a, b| Some((edge_key(a, b), h)));
+    for w in start.windows(2) {
+        out[w[0] as usize..w[1] as usize].sort_unstable();
+    }
+    out
+}
+
+/// `item(h, a, b)` for every half-edge `h` (from `a` to `b`) where it is `Some`, grouped by
+/// the edge's smaller vertex in a counting sort (stable: ascending `h` within a group), with
+/// the groups' bounds: group `v` is `items[start[v]..start[v + 1]]`.
+fn by_smaller_vertex<T: Copy + Default>(
+    faces: &[[u32; 3]],
+    item: impl Fn(u32, u32, u32) -> Option<T>,
+) -> (Vec<u32>, Vec<T>) {
     let vertices = faces
         .iter()
-        .flat_map(|f| f.iter())
+        .flatten()
         .map(|&v| v as usize + 1)
         .max()
         .unwrap_or(0);
     let mut start = vec![0u32; vertices + 1];
     for h in 0..faces.len() as u32 * 3 {
-        start[lo_of(h) + 1] += 1;
+        let (a, b) = endpoints(faces, h);
+        if item(h, a, b).is_some() {
+            start[a.min(b) as usize + 1] += 1;
+        }
     }
     for v in 0..vertices {
         start[v + 1] += start[v];
     }
     let mut fill = start.clone();
-    let mut out = vec![(0u64, 0u32); faces.len() * 3];
+    let mut items = vec![T::default(); start[vertices] as usize];
     for h in 0..faces.len() as u32 * 3 {
         let (a, b) = endpoints(faces, h);
-        let slot = &mut fill[a.min(b) as usize];
-        out[*slot as usize] = (edge_key(a, b), h);
-        *slot += 1;
+        if let Some(it) = item(h, a, b) {
+            let slot = &mut fill[a.min(b) as usize];
+            items[*slot as usize] = it;
+            *slot += 1;
+        }
     }
-    for v in 0..vertices {
-        out[start[v] as usize..start[v + 1] as usize].sort_unstable();
-    }
-    out
+    (start, items)
 }
 
 /// Splits the sorted output of [`edge_runs`] into runs of one edge each.
@@ -392,40 +404,13 @@ pub fn raw_euler(faces: &[[u32; 3]]) -> (usize, usize, i64) {
         .flatten()
         .for_each(|&v| used[v as usize] = true);
     let verts = used.iter().filter(|&&u| u).count();
-    // Distinct edges: each edge's larger vertex, bucketed by its smaller one (a counting
-    // sort, as in `edge_runs`), then counted per bucket.
-    let edge = |t: &[u32; 3], i: usize| {
-        let (a, b) = (t[i], t[(i + 1) % 3]);
-        (a.min(b) as usize, a.max(b))
-    };
-    let mut start = vec![0u32; n + 1];
-    for t in faces {
-        for i in 0..3 {
-            let (lo, hi) = edge(t, i);
-            if lo as u32 != hi {
-                start[lo + 1] += 1;
-            }
-        }
-    }
-    for v in 0..n {
-        start[v + 1] += start[v];
-    }
-    let mut fill = start.clone();
-    let mut his = vec![0u32; start[n] as usize];
-    for t in faces {
-        for i in 0..3 {
-            let (lo, hi) = edge(t, i);
-            if lo as u32 != hi {
-                his[fill[lo] as usize] = hi;
-                fill[lo] += 1;
-            }
-        }
-    }
+    // Distinct edges: each (not collapsed) edge's larger vertex, grouped by its smaller one.
+    let (start, mut his) = by_smaller_vertex(faces, |_, a, b| (a != b).then_some(a.max(b)));
     let mut edges = 0;
-    for v in 0..n {
-        let bucket = &mut his[start[v] as usize..start[v + 1] as usize];
-        bucket.sort_unstable();
-        edges += bucket.chunk_by(|a, b| a == b).count();
+    for w in start.windows(2) {
+        let group = &mut his[w[0] as usize..w[1] as usize];
+        group.sort_unstable();
+        edges += group.chunk_by(|a, b| a == b).count();
     }
     let euler = verts as i64 - edges as i64 + faces.len() as i64;
     (verts, edges, euler)
