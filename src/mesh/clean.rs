@@ -491,13 +491,7 @@ mod tests {
         // Clusters of points at 0.3-1.6 × the distance from a centre, centres on and beside
         // cell boundaries: the grid must find exactly what a brute-force scan finds.
         let d = 0.1;
-        let mut seed = 0x2545_f491_4f6c_dd1du64;
-        let mut rnd = || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut rnd = crate::pack::tests::rng(0x2545_f491_4f6c_dd1d);
         let mut pos = Vec::new();
         for c in 0..60 {
             let centre = [

@@ -172,9 +172,8 @@ pub(crate) fn edge_key(a: u32, b: u32) -> u64 {
 /// each run of equal keys lists one edge's half-edges in face order. Sorting beats hashing
 /// here: one pass, no per-edge allocation, and the order is deterministic by construction.
 /// The sort is a counting sort on the key's smaller vertex (stable, so half-edge ids stay
-/// ascending) and then a sort of each vertex's few edges by the larger one: a
-/// fifth of the time of a comparison sort of the whole table, which cleanup, topology and
-/// every chart's cut each build.
+/// ascending) and then a sort of each vertex's few edges by the larger one, cheaper than one
+/// comparison sort of the whole table, which cleanup, topology and every chart's cut build.
 pub(crate) fn edge_runs(faces: &[[u32; 3]]) -> Vec<(u64, u32)> {
     let (start, mut out) = by_smaller_vertex(faces, |h, a, b| Some((edge_key(a, b), h)));
     for w in start.windows(2) {
@@ -433,13 +432,8 @@ mod tests {
     fn edge_runs_sort_by_key_then_half_edge() {
         // Random triangles over few vertices: shared, repeated and non-manifold edges, unused
         // vertex ids, a high-valence vertex.
-        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
-        let mut rnd = |n: u32| {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed % n as u64) as u32
-        };
+        let mut r = crate::pack::tests::rng(0x9e37_79b9_7f4a_7c15);
+        let mut rnd = |n: u32| (r() * n as f64) as u32;
         for n in [3u32, 7, 40, 500] {
             let faces: Vec<[u32; 3]> = (0..300)
                 .map(|_| [rnd(n), rnd(n), rnd(n) + if rnd(4) == 0 { 3 * n } else { 0 }])
