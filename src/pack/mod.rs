@@ -197,11 +197,7 @@ impl Oriented {
     /// Chart-local texel coordinates of vertex `v`: needed for the raster's outline and for
     /// the chosen orientation's final UVs, not for every orientation the search tries.
     fn local(&self, shape: &ChartShape, v: u32) -> [f64; 2] {
-        let q = rotate(shape.uv[v as usize], self.angle);
-        [
-            (q[0] - self.lo[0]) * self.scale + EDGE,
-            (q[1] - self.lo[1]) * self.scale + EDGE,
-        ]
+        texel_position(shape.uv[v as usize], self.angle, self.lo, self.scale)
     }
 
     fn core(&self) -> Option<[i32; 3]> {
@@ -244,28 +240,24 @@ const CORE_CHARTS: usize = 32;
 /// Margin between a chart's lowest coordinate and its footprint's first texel edge.
 const EDGE: f64 = 0.01;
 
+/// A chart's UV point turned by `angle`, moved so the turned chart's corner `lo` sits at
+/// [`EDGE`], and scaled to texels.
+fn texel_position(p: [f64; 2], angle: f64, lo: [f64; 2], scale: f64) -> [f64; 2] {
+    let q = rotate(p, angle);
+    [(q[0] - lo[0]) * scale + EDGE, (q[1] - lo[1]) * scale + EDGE]
+}
+
 fn orient(shape: &ChartShape, angle: f64, scale: f64, cfg: &PackConfig) -> Oriented {
     let lo = shape.uv.iter().fold([f64::INFINITY; 2], |m, &p| {
         let q = rotate(p, angle);
         [m[0].min(q[0]), m[1].min(q[1])]
     });
-    let mut o = Oriented {
-        angle,
-        scale,
-        lo,
-        test: Runs::default(),
-        store: Runs::default(),
-        bounds: [0; 4],
-        core: std::sync::OnceLock::new(),
-    };
+    let at = |v: u32| texel_position(shape.uv[v as usize], angle, lo, scale);
     let raw = if shape.boundary.len() >= 3 {
-        let poly: Vec<[f64; 2]> = shape.boundary.iter().map(|&v| o.local(shape, v)).collect();
+        let poly: Vec<[f64; 2]> = shape.boundary.iter().map(|&v| at(v)).collect();
         raster::rasterize_polygon(&poly, GROW)
     } else {
-        raster::rasterize(
-            shape.faces.iter().map(|f| f.map(|v| o.local(shape, v))),
-            GROW,
-        )
+        raster::rasterize(shape.faces.iter().map(|f| f.map(at)), GROW)
     };
     let bounds = [raw.min_x(), raw.y0, raw.max_x(), raw.max_y()];
     let grown = raw.dilate(cfg.padding);
@@ -275,8 +267,15 @@ fn orient(shape: &ChartShape, angle: f64, scale: f64, cfg: &PackConfig) -> Orien
     } else {
         (raw, grown)
     };
-    (o.test, o.store, o.bounds) = (test, store, bounds);
-    o
+    Oriented {
+        angle,
+        scale,
+        lo,
+        test,
+        store,
+        bounds,
+        core: std::sync::OnceLock::new(),
+    }
 }
 
 /// Turns tried for a chart.
