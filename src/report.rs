@@ -214,30 +214,20 @@ pub fn chart_summary(
     cfg: &SegmentConfig,
 ) -> Result<ChartSummary, InspectError> {
     let t0 = std::time::Instant::now();
-    let charts = segment::segment(mesh, surface, topo, cfg);
+    let geom = segment::FaceGeom::new(mesh, surface, topo, cfg);
+    let charts = segment::segment_with(&geom, &topo.twin, cfg);
     let t1 = std::time::Instant::now();
     let cut = cutting::cut(surface, topo, &charts)?;
     let t2 = std::time::Instant::now();
-    Ok(measure_cut(
-        mesh,
-        surface,
-        topo,
-        cfg,
-        &cut,
-        [t1 - t0, t2 - t1],
-    ))
+    Ok(measure_cut(&geom, &cut, [t1 - t0, t2 - t1]))
 }
 
 /// Measures a cut surface: chart count, disks, seams, largest chart, projected stretch.
 pub fn measure_cut(
-    mesh: &Mesh,
-    surface: &Surface,
-    topo: &Topology,
-    cfg: &SegmentConfig,
+    geom: &segment::FaceGeom,
     cut: &Cut,
     times: [std::time::Duration; 2],
 ) -> ChartSummary {
-    let geom = segment::FaceGeom::new(mesh, surface, topo, cfg);
     let total_area: f64 = geom.area.iter().sum();
     let seam_length: f64 = cut.seams.iter().map(|&h| geom.edge_len[h as usize]).sum();
     // Per chart in parallel (each builds its own topology), summed in chart order.
@@ -247,7 +237,7 @@ pub fn measure_cut(
         .par_iter()
         .map(|c| {
             let area: f64 = c.face_surface.iter().map(|&f| geom.area[f as usize]).sum();
-            let st = segment::projected_stretch(&geom, &c.face_surface);
+            let st = segment::projected_stretch(geom, &c.face_surface);
             let disk = Topology::build(&c.faces, c.vertex_surface.len())
                 .is_ok_and(|t| t.components.len() == 1 && t.components[0].is_disk());
             (area, st, disk)

@@ -370,12 +370,23 @@ pub fn flatten(
     seg_cfg: &SegmentConfig,
     cfg: &ParamConfig,
 ) -> Result<Flattened, ParamError> {
+    let geom = segment::FaceGeom::new(mesh, surface, topo, seg_cfg);
+    flatten_with(&geom, surface, topo, charts, cfg)
+}
+
+/// [`flatten`] with the surface's [`segment::FaceGeom`] (for `seg_cfg`) already built.
+pub fn flatten_with(
+    geom: &segment::FaceGeom,
+    surface: &Surface,
+    topo: &Topology,
+    charts: &Charts,
+    cfg: &ParamConfig,
+) -> Result<Flattened, ParamError> {
     let off_at_zero = |x: f64| if x > 0.0 { x } else { f64::INFINITY };
     let (limit, conformal_limit) = (
         off_at_zero(cfg.max_chart_stretch),
         off_at_zero(cfg.max_chart_conformal),
     );
-    let geom = segment::FaceGeom::new(mesh, surface, topo, seg_cfg);
     let initial = cut::connected_charts(&topo.twin, charts);
     let initial_count = initial.count as usize;
     let mut labels = initial.clone();
@@ -512,13 +523,13 @@ pub fn flatten(
                 });
                 match seeds {
                     Some(Some(seeds)) => segment::split_faces_between(
-                        &geom,
+                        geom,
                         &topo.twin,
                         &mut labels,
                         &ch.face_surface,
                         seeds,
                     ),
-                    _ => segment::split_faces(&geom, &topo.twin, &mut labels, &ch.face_surface),
+                    _ => segment::split_faces(geom, &topo.twin, &mut labels, &ch.face_surface),
                 };
                 for &f in &ch.face_surface {
                     depth[f as usize] = d + 1;
@@ -532,7 +543,7 @@ pub fn flatten(
         if cfg.absorb_share > 0.0 {
             let members: Vec<&[u32]> = c.charts.iter().map(|ch| &ch.face_surface[..]).collect();
             let proposals = absorb::proposals(
-                &geom,
+                geom,
                 &topo.twin,
                 &labels.face_chart,
                 &members,

@@ -216,10 +216,12 @@ pub fn unwrap_observed(
     let topo = Topology::build(&surface.faces, surface.positions.len())?;
     stage_done(Stage::Clean);
     let t1 = Instant::now();
-    let charts = segment::segment(mesh, &surface, &topo, &cfg.segment);
+    // The surface's geometry serves segmentation, flattening and the chart summary.
+    let geom = segment::FaceGeom::new(mesh, &surface, &topo, &cfg.segment);
+    let charts = segment::segment_with(&geom, &topo.twin, &cfg.segment);
     stage_done(Stage::Segment);
     let t2 = Instant::now();
-    let flat = param::flatten(mesh, &surface, &topo, &charts, &cfg.segment, &cfg.param)?;
+    let flat = param::flatten_with(&geom, &surface, &topo, &charts, &cfg.param)?;
     stage_done(Stage::Flatten);
     let t3 = Instant::now();
     let shapes: Vec<pack::ChartShape> = flat
@@ -301,14 +303,7 @@ pub fn unwrap_observed(
         });
     }
     stage_done(Stage::Pack);
-    let chart_summary = crate::report::measure_cut(
-        mesh,
-        &surface,
-        &topo,
-        &cfg.segment,
-        &flat.cut,
-        [t2 - t1, t3 - t2],
-    );
+    let chart_summary = crate::report::measure_cut(&geom, &flat.cut, [t2 - t1, t3 - t2]);
     let ms = |a: Instant, b: Instant| (b - a).as_secs_f64() * 1e3;
     let fallback_charts = flat
         .method
@@ -334,11 +329,7 @@ pub fn unwrap_observed(
             padding: cfg.pack.padding,
             texels_per_unit: atlas.texels_per_unit,
             milliseconds: [ms(t0, t1), ms(t1, t2), ms(t2, t3), ms(t3, t4)],
-            warnings: warnings(
-                &cleanup,
-                fallback_charts,
-                cfg.segment.hard_edges && segment::flat_shaded(mesh, &surface, &topo),
-            ),
+            warnings: warnings(&cleanup, fallback_charts, geom.flat_shaded),
         },
     })
 }

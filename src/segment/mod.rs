@@ -110,6 +110,9 @@ pub struct FaceGeom {
     pub edge_len: Vec<f64>,
     /// Half-edges that charts may not cross.
     pub constraint: Vec<bool>,
+    /// Hard edges were asked for but the input is flat-shaded (see [`flat_shaded`]), so its
+    /// split normals are not constraints.
+    pub flat_shaded: bool,
 }
 
 impl FaceGeom {
@@ -183,6 +186,7 @@ impl FaceGeom {
             centroid,
             edge_len,
             constraint,
+            flat_shaded: cfg.hard_edges && mesh.normals.is_some() && hard.is_none(),
         }
     }
 }
@@ -583,7 +587,9 @@ pub fn segment(mesh: &Mesh, surface: &Surface, topo: &Topology, cfg: &SegmentCon
     segment_with(&geom, &topo.twin, cfg)
 }
 
-pub(crate) fn segment_with(geom: &FaceGeom, twin: &[u32], cfg: &SegmentConfig) -> Charts {
+/// [`segment`] with the surface's [`FaceGeom`] already built (by the caller, who needs it
+/// again for flattening and measuring).
+pub fn segment_with(geom: &FaceGeom, twin: &[u32], cfg: &SegmentConfig) -> Charts {
     let nf = geom.area.len();
     if nf == 0 {
         return Charts {
