@@ -10,7 +10,7 @@
 
 use super::{Attempt, Method, ParamConfig, attempt};
 use crate::cut::{self, ChartMesh};
-use crate::hash::FastSet;
+use crate::hash::{FastMap, FastSet};
 use crate::mesh::clean::Surface;
 use crate::mesh::topology::{NONE, Topology};
 use crate::segment::FaceGeom;
@@ -26,8 +26,23 @@ pub(super) struct Proposal {
     pub host: usize,
 }
 
-/// A small chart's faces and a host's, as a merge already tried (and refused).
-pub(super) type Tried = FastSet<(Vec<u32>, Vec<u32>)>;
+/// Merges already tried (and refused): per small chart's faces, the hosts' faces. Keyed by
+/// faces, not ids, as ids change from round to round; looked up by slice, without copying.
+#[derive(Default)]
+pub(super) struct Tried(FastMap<Vec<u32>, FastSet<Vec<u32>>>);
+
+impl Tried {
+    pub fn insert(&mut self, small: &[u32], host: &[u32]) {
+        self.0
+            .entry(small.to_vec())
+            .or_default()
+            .insert(host.to_vec());
+    }
+
+    fn contains(&self, small: &[u32], host: &[u32]) -> bool {
+        self.0.get(small).is_some_and(|hosts| hosts.contains(host))
+    }
+}
 
 /// Merges to try this round, each chart in at most one: every chart whose area is under
 /// `max_area`, smallest first, proposes the neighbour it shares the longest border with among
@@ -83,7 +98,7 @@ pub(super) fn proposals(
         let host = border
             .iter()
             .map(|e| e.0)
-            .find(|&n| !tried.contains(&(members[c].to_vec(), members[n].to_vec())));
+            .find(|&n| !tried.contains(members[c], members[n]));
         if let Some(host) = host.filter(|&n| !busy[n]) {
             busy[c] = true;
             busy[host] = true;

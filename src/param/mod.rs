@@ -587,7 +587,7 @@ pub fn flatten_with(
                         absorbed += 1;
                     }
                     None => {
-                        absorb_tried.insert((members[p.small].to_vec(), members[p.host].to_vec()));
+                        absorb_tried.insert(members[p.small], members[p.host]);
                     }
                 }
             }
