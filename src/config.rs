@@ -120,6 +120,13 @@ impl Config {
                 return Err(invalid(key, "must be between 0 and 1"));
             }
         }
+        let p = self.param.sprawl_pocket;
+        if !(p.is_finite() && p >= 0.0) {
+            return Err(invalid(
+                "param.sprawl_pocket",
+                "must be 0 (off) or a positive fraction of the chart's area",
+            ));
+        }
         let l = self.param.max_chart_length;
         if !(l.is_finite() && l >= 0.0) {
             return Err(invalid(
@@ -407,6 +414,7 @@ mod tests {
             ("sprawl_fill", "-0.1"),
             ("sprawl_share", "2"),
             ("max_chart_length", "-1"),
+            ("sprawl_pocket", "-0.5"),
             ("absorb_share", "1.5"),
         ] {
             let e = err(&format!("[param]\n{key} = {bad}\n"));

@@ -811,6 +811,88 @@ fn hull(points: &[[f64; 2]]) -> Vec<[f64; 2]> {
     h
 }
 
+/// The pockets of a simple polygon (`boundary`, indices into `uv`): the regions between it
+/// and its convex hull, one per hull edge that skips boundary vertices, as (area, length of
+/// the hull edge: the pocket's mouth).
+pub fn pockets(uv: &[[f64; 2]], boundary: &[u32]) -> Vec<(f64, f64)> {
+    let n = boundary.len();
+    if n < 4 {
+        return Vec::new();
+    }
+    let at = |k: usize| uv[boundary[k % n] as usize];
+    let mut idx: Vec<usize> = (0..n).collect();
+    idx.sort_by(|&a, &b| {
+        let (p, q) = (at(a), at(b));
+        p[0].total_cmp(&q[0])
+            .then(p[1].total_cmp(&q[1]))
+            .then(a.cmp(&b))
+    });
+    let cross = |o: [f64; 2], a: [f64; 2], b: [f64; 2]| {
+        (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+    };
+    let mut h: Vec<usize> = Vec::with_capacity(2 * n);
+    for pass in 0..2 {
+        let start = h.len();
+        let order: Box<dyn Iterator<Item = &usize>> = if pass == 0 {
+            Box::new(idx.iter())
+        } else {
+            Box::new(idx.iter().rev())
+        };
+        for &q in order {
+            while h.len() >= start + 2
+                && cross(at(h[h.len() - 2]), at(h[h.len() - 1]), at(q)) <= 0.0
+            {
+                h.pop();
+            }
+            h.push(q);
+        }
+        h.pop();
+    }
+    if h.len() < 3 {
+        return Vec::new();
+    }
+    h.sort_unstable();
+    h.dedup();
+    // Twice the signed area swept from the origin along the boundary, edge by edge.
+    let mut prefix = vec![0.0; n + 1];
+    for k in 0..n {
+        let (p, q) = (at(k), at(k + 1));
+        prefix[k + 1] = prefix[k] + (p[0] * q[1] - p[1] * q[0]);
+    }
+    let chain = |a: usize, b: usize| {
+        if a <= b {
+            prefix[b] - prefix[a]
+        } else {
+            prefix[n] - prefix[a] + prefix[b]
+        }
+    };
+    (0..h.len())
+        .filter_map(|i| {
+            let (a, b) = (h[i], h[(i + 1) % h.len()]);
+            if (b + n - a) % n <= 1 {
+                return None;
+            }
+            let (p, q) = (at(a), at(b));
+            let twice = chain(a, b) + (q[0] * p[1] - q[1] * p[0]);
+            // The mouth is where the boundary leaves the hull edge: a chart whose boundary runs
+            // straight along the edge before turning in opens only between the turns.
+            let len2 = (q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2);
+            let on_edge = |k: usize| cross(p, q, at(k)).abs() <= 1e-9 * len2;
+            let (mut s, mut e) = (a, if b < a { b + n } else { b });
+            while s + 1 < e && on_edge(s + 1) {
+                s += 1;
+            }
+            while e > s + 1 && on_edge(e - 1) {
+                e -= 1;
+            }
+            let (p, q) = (at(s), at(e));
+            let mouth = ((q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2)).sqrt();
+            let area = 0.5 * twice.abs();
+            (area > 0.0).then_some((area, mouth))
+        })
+        .collect()
+}
+
 /// The sides of the points' minimum-area bounding rectangle, longer first.
 pub fn min_rect(uv: &[[f64; 2]]) -> (f64, f64) {
     let h = hull(uv);
@@ -1163,6 +1245,34 @@ pub(crate) mod tests {
         let quarter =
             |p: &Placement| (p.angle / std::f64::consts::FRAC_PI_2).round() as i64 % 2 != 0;
         assert!(a.placements.iter().any(quarter));
+    }
+
+    #[test]
+    fn pockets_are_measured_from_where_the_boundary_leaves_the_hull() {
+        // A 3×3 square with a 1-wide, 2-deep slot from the top, counter-clockwise, and the
+        // same square with a midpoint on its bottom edge (on the hull: no pocket).
+        let u = [
+            [0.0, 0.0],
+            [3.0, 0.0],
+            [3.0, 3.0],
+            [2.0, 3.0],
+            [2.0, 1.0],
+            [1.0, 1.0],
+            [1.0, 3.0],
+            [0.0, 3.0],
+        ];
+        let ids: Vec<u32> = (0..u.len() as u32).collect();
+        let p = pockets(&u, &ids);
+        assert_eq!(p.len(), 1, "{p:?}");
+        assert!(
+            (p[0].0 - 2.0).abs() < 1e-12 && (p[0].1 - 1.0).abs() < 1e-12,
+            "{p:?}"
+        );
+        // Started mid-slot, the loop wraps around the end of the boundary: the same pocket.
+        let turned: Vec<u32> = (0..u.len() as u32).map(|k| (k + 5) % 8).collect();
+        assert_eq!(pockets(&u, &turned), p);
+        let square = [[0.0, 0.0], [1.5, 0.0], [3.0, 0.0], [3.0, 3.0], [0.0, 3.0]];
+        assert!(pockets(&square, &[0, 1, 2, 3, 4]).is_empty());
     }
 
     #[test]

@@ -4,7 +4,8 @@
 //! Each chart is flattened with [`lscm`]; [`crate::validate`] checks the result, and a valid map
 //! is refined by the distortion energy ([`refine`]). A chart that flips, whose boundary crosses
 //! itself, whose refined map is stretched beyond `max_chart_stretch`, which sprawls over a
-//! large, mostly empty bounding rectangle (`sprawl_fill`) or is longer than a page would be
+//! large, mostly empty bounding rectangle (`sprawl_fill`), wraps around a hole
+//! (`sprawl_pocket`) or is longer than a page would be
 //! wide (`max_chart_length`) is split in two along a short cut
 //! ([`crate::segment::split_chart`]) and its halves are flattened again, up to
 //! [`MAX_SPLIT_DEPTH`] times; a piece still invalid then gets the [`convex`] mean-value map,
@@ -41,6 +42,14 @@ use refine::Refiner;
 /// anyway does not pay for the rest.
 const DECIDE_ITERATIONS: u32 = 10;
 
+/// A pocket of a chart's map (a region between its boundary and its convex hull, see
+/// [`crate::pack::pockets`]) counts as enclosed for `sprawl_pocket` when its area is at least
+/// this times its mouth's width squared: deeper than wide, like the hole of a ring opened by a
+/// narrow cut (a notch or a bay is wider than deep, and the packer fills it with other charts).
+/// Measured at 1, 1.5 and 2 on the samples' torus: its two cap rings have pockets of 65 % of
+/// their area and are split at 1 (utilization 0.552 -> 0.639), not at 1.5 or 2.
+const POCKET_DEPTH: f64 = 1.0;
+
 /// The aspect (long side over short side of the minimum rectangle) above which a chart too
 /// long for the page is halved: a rectangle of aspect a cut across its length stacks into
 /// one of aspect 4/a, squarer than the whole only when a > 2. A squatter chart too long for
@@ -66,8 +75,16 @@ pub struct ParamConfig {
     /// (`sprawl_share`): the packer must find room for the whole rectangle's extent, and the
     /// space such a chart encloses mostly stays empty. 0 turns it off.
     pub sprawl_fill: f64,
-    /// The rectangle's area, as a fraction of the surface's, above which `sprawl_fill` applies.
+    /// The rectangle's area, as a fraction of the surface's, above which `sprawl_fill` and
+    /// `sprawl_pocket` apply.
     pub sprawl_share: f64,
+    /// A chart that wraps around a hole (a thick ring opened by a cut, a band around a
+    /// handle) encloses a pocket: a region between the chart and its convex hull at least as
+    /// deep as its mouth is wide ([`POCKET_DEPTH`]). When that pocket holds more than this
+    /// fraction of the chart's own area, the chart is split like a sprawling one (it may fill
+    /// its rectangle too well for `sprawl_fill`): the packer can put only charts smaller than
+    /// the hole there, and most of it stays empty. 0 turns it off.
+    pub sprawl_pocket: f64,
     /// A chart whose minimum bounding rectangle is longer than this many times the side of a
     /// square of the whole surface's area, and more than twice as long as wide, is split: at
     /// 1.12 that square grown to 80 % utilization, so a longer chart (a strip off a pole, a
@@ -98,6 +115,7 @@ impl Default for ParamConfig {
             max_chart_conformal: 0.0,
             sprawl_fill: 0.4,
             sprawl_share: 0.02,
+            sprawl_pocket: 0.25,
             max_chart_length: 1.12,
             angle_area_weight: 0.98,
             refine_iterations: 20,
@@ -230,6 +248,9 @@ struct Attempt {
     /// Sides of the finished map's minimum-area bounding rectangle, longer first (the map is
     /// scaled to the chart's 3D area, so they compare with surface lengths and areas).
     rect_sides: (f64, f64),
+    /// Area of the finished map's largest enclosed pocket ([`POCKET_DEPTH`]), for
+    /// `sprawl_pocket`.
+    pocket: f64,
     /// The refinement set up for the chart (LSCM maps), for the finishing iterations.
     refiner: Option<Arc<Refiner>>,
 }
@@ -298,6 +319,7 @@ fn refined(
         distortion: first,
     } = first;
     let mut rect_sides = (0.0, 0.0);
+    let mut pocket = 0.0;
     let mut refiner = None;
     let (stretch, conformal) = if check.is_valid() {
         if method == Method::Lscm {
@@ -312,6 +334,11 @@ fn refined(
             );
         }
         rect_sides = crate::pack::min_rect(&uv);
+        pocket = crate::pack::pockets(&uv, &chart.boundary)
+            .into_iter()
+            .filter(|&(a, mouth)| a >= POCKET_DEPTH * mouth * mouth)
+            .map(|(a, _)| a)
+            .fold(0.0, f64::max);
         stretch_and_conformal(surface, chart, &uv)
     } else {
         (f64::INFINITY, f64::INFINITY)
@@ -323,6 +350,7 @@ fn refined(
         conformal,
         first,
         rect_sides,
+        pocket,
         refiner,
     }
 }
@@ -408,7 +436,9 @@ pub fn flatten_with(
     };
     let sprawls = |a: &Attempt, area: f64| {
         let rect_area = a.rect_sides.0 * a.rect_sides.1;
-        (rect_area > cfg.sprawl_share * total_area && area < cfg.sprawl_fill * rect_area)
+        (rect_area > cfg.sprawl_share * total_area
+            && (area < cfg.sprawl_fill * rect_area
+                || (cfg.sprawl_pocket > 0.0 && a.pocket > cfg.sprawl_pocket * area)))
             || too_long(a)
     };
     let needs_split = |a: &Attempt, area: f64| {

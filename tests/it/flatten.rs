@@ -4,6 +4,7 @@
 use std::path::Path;
 
 use crate::common::*;
+use unfold::mesh::Asset;
 use unfold::mesh::clean::{CleanConfig, CleanupReport, Surface, clean};
 use unfold::mesh::topology::Topology;
 use unfold::param::{self, Flattened};
@@ -356,6 +357,7 @@ fn flatten_ramp(turns: f64, tail: f64) -> Flattened {
         &SegmentConfig::default(),
         &param::ParamConfig {
             sprawl_fill: 0.0,
+            sprawl_pocket: 0.0,
             max_chart_length: 0.0,
             ..Default::default()
         },
@@ -506,11 +508,9 @@ fn duplicate_faces_set_aside_on_other_charts_keep_the_atlas_valid() {
     assert_success(&o);
 }
 
-#[test]
-fn a_sprawling_ring_is_split_so_the_atlas_fills_better() {
-    // A flat washer: one chart, opened by a cut into a C whose bounding square it fills a
-    // seventh of. Split, its pieces pack far more densely; without the rule it stays whole.
-    let (n, r0, r1) = (96u32, 1.0, 1.12);
+/// A flat washer between radii `r0` and `r1` of `n` quads, as OBJ text: one chart, which
+/// cutting opens into a C.
+fn washer(n: u32, r0: f64, r1: f64) -> String {
     let mut text = String::new();
     for i in 0..n {
         let a = i as f64 / n as f64 * std::f64::consts::TAU;
@@ -530,16 +530,35 @@ fn a_sprawling_ring_is_split_so_the_atlas_fills_better() {
             a + 1
         ));
     }
+    text
+}
+
+/// Unwraps `asset` with the default config changed by `set`.
+fn unwrap_with(
+    asset: &Asset,
+    set: impl Fn(&mut unfold::config::Config),
+) -> unfold::pipeline::UnwrapSummary {
+    let mut cfg = unfold::config::Config::default();
+    set(&mut cfg);
+    unfold::pipeline::unwrap(asset, &cfg)
+        .expect("unwraps")
+        .summary
+}
+
+#[test]
+fn a_sprawling_ring_is_split_so_the_atlas_fills_better() {
+    // A thin washer, opened by a cut into a C whose bounding square it fills a seventh of.
+    // Split, its pieces pack far more densely; without the rule it stays whole.
     let dir = temp_dir("sprawl");
     let path = dir.join("washer.obj");
-    std::fs::write(&path, text).unwrap();
+    std::fs::write(&path, washer(96, 1.0, 1.12)).unwrap();
     let asset = load(&path);
+    // The ring also wraps around a hole: the pocket rule is off, this is the fill rule's test.
     let run = |fill: f64| {
-        let mut cfg = unfold::config::Config::default();
-        cfg.param.sprawl_fill = fill;
-        unfold::pipeline::unwrap(&asset, &cfg)
-            .expect("unwraps")
-            .summary
+        unwrap_with(&asset, |cfg| {
+            cfg.param.sprawl_fill = fill;
+            cfg.param.sprawl_pocket = 0.0;
+        })
     };
     let (whole, split) = (run(0.0), run(0.4));
     assert_eq!(whole.charts.charts, 1);
@@ -550,6 +569,33 @@ fn a_sprawling_ring_is_split_so_the_atlas_fills_better() {
     );
     assert!(
         split.utilization > whole.utilization + 0.15,
+        "utilization {} split vs {} whole",
+        split.utilization,
+        whole.utilization
+    );
+}
+
+#[test]
+fn rings_around_holes_are_split_though_they_fill_their_squares() {
+    // A torus's top and bottom caps flatten into thick C-shaped rings that fill 0.5 of their
+    // bounding squares, too much for sprawl_fill, but wrap around holes of two thirds of
+    // their area that only smaller charts can use. Split, they pack denser; with
+    // sprawl_pocket off they stay whole.
+    let asset = Asset {
+        path: "torus.obj".into(),
+        mesh: unfold::mesh::primitives::torus(1.0, 0.35, 48, 24),
+        origin: unfold::mesh::Origin::Obj(Default::default()),
+    };
+    let run = |pocket: f64| unwrap_with(&asset, |cfg| cfg.param.sprawl_pocket = pocket);
+    let (whole, split) = (run(0.0), run(0.25));
+    assert!(
+        (whole.charts.charts + 1..=whole.charts.charts + 6).contains(&split.charts.charts),
+        "{} charts split, {} whole",
+        split.charts.charts,
+        whole.charts.charts
+    );
+    assert!(
+        split.utilization > whole.utilization + 0.05,
         "utilization {} split vs {} whole",
         split.utilization,
         whole.utilization
@@ -657,6 +703,7 @@ fn a_cone_point_is_slit_open_and_the_cone_then_unrolls_isometrically() {
     let cfg = |slit_conformal| param::ParamConfig {
         max_chart_stretch: 0.0,
         sprawl_fill: 0.0,
+        sprawl_pocket: 0.0,
         slit_conformal,
         ..Default::default()
     };
