@@ -545,6 +545,20 @@ fn unwrap_with(
         .summary
 }
 
+/// `split`'s charts fill the atlas by at least `by` more than `whole`'s.
+fn assert_packs_denser(
+    split: &unfold::pipeline::UnwrapSummary,
+    whole: &unfold::pipeline::UnwrapSummary,
+    by: f64,
+) {
+    assert!(
+        split.utilization > whole.utilization + by,
+        "utilization {} split vs {} whole",
+        split.utilization,
+        whole.utilization
+    );
+}
+
 #[test]
 fn a_sprawling_ring_is_split_so_the_atlas_fills_better() {
     // A thin washer, opened by a cut into a C whose bounding square it fills a seventh of.
@@ -567,12 +581,7 @@ fn a_sprawling_ring_is_split_so_the_atlas_fills_better() {
         "{} charts",
         split.charts.charts
     );
-    assert!(
-        split.utilization > whole.utilization + 0.15,
-        "utilization {} split vs {} whole",
-        split.utilization,
-        whole.utilization
-    );
+    assert_packs_denser(&split, &whole, 0.15);
 }
 
 #[test]
@@ -594,12 +603,7 @@ fn rings_around_holes_are_split_though_they_fill_their_squares() {
         split.charts.charts,
         whole.charts.charts
     );
-    assert!(
-        split.utilization > whole.utilization + 0.05,
-        "utilization {} split vs {} whole",
-        split.utilization,
-        whole.utilization
-    );
+    assert_packs_denser(&split, &whole, 0.05);
 }
 
 #[test]
