@@ -789,48 +789,20 @@ fn hull(points: &[[f64; 2]]) -> Vec<[f64; 2]> {
     if p.len() < 3 {
         return p;
     }
-    let cross = |o: [f64; 2], a: [f64; 2], b: [f64; 2]| {
-        (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
-    };
-    let mut h: Vec<[f64; 2]> = Vec::with_capacity(2 * p.len());
-    for pass in 0..2 {
-        let start = h.len();
-        let iter: Box<dyn Iterator<Item = &[f64; 2]>> = if pass == 0 {
-            Box::new(p.iter())
-        } else {
-            Box::new(p.iter().rev())
-        };
-        for &q in iter {
-            while h.len() >= start + 2 && cross(h[h.len() - 2], h[h.len() - 1], q) <= 0.0 {
-                h.pop();
-            }
-            h.push(q);
-        }
-        h.pop();
-    }
-    h
+    hull_indices(&p).into_iter().map(|i| p[i]).collect()
 }
 
-/// The pockets of a simple polygon (`boundary`, indices into `uv`): the regions between it
-/// and its convex hull, one per hull edge that skips boundary vertices, as (area, length of
-/// the hull edge: the pocket's mouth).
-pub fn pockets(uv: &[[f64; 2]], boundary: &[u32]) -> Vec<(f64, f64)> {
-    let n = boundary.len();
-    if n < 4 {
-        return Vec::new();
-    }
-    let at = |k: usize| uv[boundary[k % n] as usize];
-    let mut idx: Vec<usize> = (0..n).collect();
+/// The indices of the points on their convex hull, counter-clockwise from the lowest-leftmost,
+/// no collinear points (of coincident points, one).
+fn hull_indices(points: &[[f64; 2]]) -> Vec<usize> {
+    let mut idx: Vec<usize> = (0..points.len()).collect();
     idx.sort_by(|&a, &b| {
-        let (p, q) = (at(a), at(b));
+        let (p, q) = (points[a], points[b]);
         p[0].total_cmp(&q[0])
             .then(p[1].total_cmp(&q[1]))
             .then(a.cmp(&b))
     });
-    let cross = |o: [f64; 2], a: [f64; 2], b: [f64; 2]| {
-        (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
-    };
-    let mut h: Vec<usize> = Vec::with_capacity(2 * n);
+    let mut h: Vec<usize> = Vec::with_capacity(2 * points.len());
     for pass in 0..2 {
         let start = h.len();
         let order: Box<dyn Iterator<Item = &usize>> = if pass == 0 {
@@ -840,7 +812,7 @@ pub fn pockets(uv: &[[f64; 2]], boundary: &[u32]) -> Vec<(f64, f64)> {
         };
         for &q in order {
             while h.len() >= start + 2
-                && cross(at(h[h.len() - 2]), at(h[h.len() - 1]), at(q)) <= 0.0
+                && cross2(points[h[h.len() - 2]], points[h[h.len() - 1]], points[q]) <= 0.0
             {
                 h.pop();
             }
@@ -848,6 +820,26 @@ pub fn pockets(uv: &[[f64; 2]], boundary: &[u32]) -> Vec<(f64, f64)> {
         }
         h.pop();
     }
+    h
+}
+
+/// Twice the signed area of the triangle (o, a, b).
+fn cross2(o: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
+    (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+}
+
+/// The pockets of a simple polygon (`boundary`, indices into `uv`): the regions between it
+/// and its convex hull, one per hull edge that skips boundary vertices, as (area, width of
+/// the pocket's mouth: the distance between where the boundary leaves the hull edge and where
+/// it comes back to it).
+pub fn pockets(uv: &[[f64; 2]], boundary: &[u32]) -> Vec<(f64, f64)> {
+    let n = boundary.len();
+    if n < 4 {
+        return Vec::new();
+    }
+    let at = |k: usize| uv[boundary[k % n] as usize];
+    let points: Vec<[f64; 2]> = (0..n).map(at).collect();
+    let mut h = hull_indices(&points);
     if h.len() < 3 {
         return Vec::new();
     }
@@ -877,7 +869,7 @@ pub fn pockets(uv: &[[f64; 2]], boundary: &[u32]) -> Vec<(f64, f64)> {
             // The mouth is where the boundary leaves the hull edge: a chart whose boundary runs
             // straight along the edge before turning in opens only between the turns.
             let len2 = (q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2);
-            let on_edge = |k: usize| cross(p, q, at(k)).abs() <= 1e-9 * len2;
+            let on_edge = |k: usize| cross2(p, q, at(k)).abs() <= 1e-9 * len2;
             let (mut s, mut e) = (a, if b < a { b + n } else { b });
             while s + 1 < e && on_edge(s + 1) {
                 s += 1;
