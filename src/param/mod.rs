@@ -44,11 +44,15 @@ const DECIDE_ITERATIONS: u32 = 10;
 
 /// A pocket of a chart's map (a region between its boundary and its convex hull, see
 /// [`crate::pack::pockets`]) counts as enclosed for `sprawl_pocket` when its area is at least
-/// this times its mouth's width squared: deeper than wide, like the hole of a ring opened by a
-/// narrow cut (a notch or a bay is wider than deep, and the packer fills it with other charts).
-/// Measured at 1, 1.5 and 2 on the samples' torus: its two cap rings have pockets of 65 % of
-/// their area and are split at 1 (utilization 0.552 -> 0.639), not at 1.5 or 2.
-const POCKET_DEPTH: f64 = 1.0;
+/// this times its mouth's width squared: a deep pocket, like the hole of a ring opened by a
+/// narrow cut (a half disk over its diameter measures π/8 ≈ 0.39; a shallow bay less, and the
+/// packer fills it with other charts). Measured on the samples, a fat torus, a bent half pipe
+/// and the corpus: 1 splits the samples' torus rings (pockets of 65 % of their area) only; 0.5
+/// also a fat torus's rings and a stanford-bunny chart (utilization about +1 point each); 0.35
+/// also the half pipe's bends (0.536 -> 0.601 at 1024²) but cow's charts too (62 -> 66,
+/// utilization 0.707 -> 0.685 at 512², 0.761 -> 0.749 at 2048², and by atlas_eval.py at
+/// 1024² 0.732 -> 0.721).
+const POCKET_DEPTH: f64 = 0.5;
 
 /// The aspect (long side over short side of the minimum rectangle) above which a chart too
 /// long for the page is halved: a rectangle of aspect a cut across its length stacks into
@@ -79,8 +83,8 @@ pub struct ParamConfig {
     /// `sprawl_pocket` apply.
     pub sprawl_share: f64,
     /// A chart that wraps around a hole (a thick ring opened by a cut, a band around a
-    /// handle) encloses a pocket: a region between the chart and its convex hull at least as
-    /// deep as its mouth is wide ([`POCKET_DEPTH`]). When that pocket holds more than this
+    /// handle) encloses a pocket: a region between the chart and its convex hull deep for the
+    /// width of its mouth ([`POCKET_DEPTH`]). When that pocket holds more than this
     /// fraction of the chart's own area, the chart is split like a sprawling one (it may fill
     /// its rectangle too well for `sprawl_fill`): the packer can put only charts smaller than
     /// the hole there, and most of it stays empty. 0 turns it off.
