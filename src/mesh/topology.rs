@@ -391,20 +391,15 @@ impl Topology {
 /// V − E + F of a face list taken by its indices alone, with no manifold requirement: what a
 /// file's connectivity says before cleanup. Vertices are those referenced by a face.
 pub fn raw_euler(faces: &[[u32; 3]]) -> (usize, usize, i64) {
-    let n = faces
-        .iter()
-        .flatten()
-        .map(|&v| v as usize + 1)
-        .max()
-        .unwrap_or(0);
-    let mut used = vec![false; n];
+    // Distinct edges: each (not collapsed) edge's larger vertex, grouped by its smaller one;
+    // the groups span every vertex id up to the largest a face uses.
+    let (start, mut his) = by_smaller_vertex(faces, |_, a, b| (a != b).then_some(a.max(b)));
+    let mut used = vec![false; start.len() - 1];
     faces
         .iter()
         .flatten()
         .for_each(|&v| used[v as usize] = true);
     let verts = used.iter().filter(|&&u| u).count();
-    // Distinct edges: each (not collapsed) edge's larger vertex, grouped by its smaller one.
-    let (start, mut his) = by_smaller_vertex(faces, |_, a, b| (a != b).then_some(a.max(b)));
     let mut edges = 0;
     for w in start.windows(2) {
         let group = &mut his[w[0] as usize..w[1] as usize];
