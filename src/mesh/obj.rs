@@ -461,10 +461,7 @@ pub fn write(path: &Path, asset: &Asset, out: &OutputMesh) -> Result<(), MeshErr
             text.push('\n');
         });
         if out.uv.is_none() {
-            vtlines = lines(ix.texcoords.len(), |k, text| {
-                let t = ix.texcoords[k];
-                let _ = writeln!(text, "vt {} {}", t[0], t[1]);
-            });
+            vtlines = vt_lines(&ix.texcoords);
         }
         vnlines = lines(ix.normals.len(), |k, text| {
             let n = ix.normals[k];
@@ -509,10 +506,7 @@ pub fn write(path: &Path, asset: &Asset, out: &OutputMesh) -> Result<(), MeshErr
         }
     }
     if !unique_uv.is_empty() {
-        vtlines = lines(unique_uv.len(), |k, text| {
-            let t = unique_uv[k];
-            let _ = writeln!(text, "vt {} {}", t[0], t[1]);
-        });
+        vtlines = vt_lines(&unique_uv);
     }
     text.push_str(&vlines);
     text.push_str(&vtlines);
@@ -580,6 +574,13 @@ fn lines(n: usize, line: impl Fn(usize, &mut String) + Sync) -> String {
         })
         .collect();
     blocks.concat()
+}
+
+/// `vt` lines for texture coordinates, in order.
+fn vt_lines(uv: &[[f32; 2]]) -> String {
+    lines(uv.len(), |k, text| {
+        let _ = writeln!(text, "vt {} {}", uv[k][0], uv[k][1]);
+    })
 }
 
 #[cfg(test)]
