@@ -837,8 +837,8 @@ pub fn pockets(uv: &[[f64; 2]], boundary: &[u32]) -> Vec<(f64, f64)> {
     if n < 4 {
         return Vec::new();
     }
-    let at = |k: usize| uv[boundary[k % n] as usize];
-    let points: Vec<[f64; 2]> = (0..n).map(at).collect();
+    let points: Vec<[f64; 2]> = boundary.iter().map(|&v| uv[v as usize]).collect();
+    let at = |k: usize| points[k % n];
     let mut h = hull_indices(&points);
     if h.len() < 3 {
         return Vec::new();

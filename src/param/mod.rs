@@ -338,11 +338,13 @@ fn refined(
             );
         }
         rect_sides = crate::pack::min_rect(&uv);
-        pocket = crate::pack::pockets(&uv, &chart.boundary)
-            .into_iter()
-            .filter(|&(a, mouth)| a >= POCKET_DEPTH * mouth * mouth)
-            .map(|(a, _)| a)
-            .fold(0.0, f64::max);
+        if cfg.sprawl_pocket > 0.0 {
+            pocket = crate::pack::pockets(&uv, &chart.boundary)
+                .into_iter()
+                .filter(|&(a, mouth)| a >= POCKET_DEPTH * mouth * mouth)
+                .map(|(a, _)| a)
+                .fold(0.0, f64::max);
+        }
         stretch_and_conformal(surface, chart, &uv)
     } else {
         (f64::INFINITY, f64::INFINITY)
