@@ -627,8 +627,8 @@ pub fn pack(charts: &[ChartShape], cfg: &PackConfig) -> Result<Atlas, PackError>
             }
         }
         None => {
-            // Largest scale that fits one page: an upper bound from the area (everything
-            // covered), shrink until a packing fits, then bisect to 0.3 %.
+            // Largest scale that fits one page: bracketed from an estimate that counts each
+            // chart's ring of padding (see `padded_scale`), then bisected to 0.3 %.
             let total = 0.5 * areas.iter().sum::<f64>();
             if charts.is_empty() {
                 return Ok(Atlas {
@@ -643,16 +643,46 @@ pub fn pack(charts: &[ChartShape], cfg: &PackConfig) -> Result<Atlas, PackError>
             } else {
                 1.0
             };
-            let (mut hi, mut s) = (top, top * 0.9);
-            let mut best = loop {
-                match place_all(charts, &turns, &order, s, 1, cfg) {
-                    Ok(r) => break (s, r),
-                    // Below a millionth of the area bound every chart is one texel: if that
-                    // does not fit, the padding and chart count are too much for the page.
-                    Err(_) if s < top * 1e-6 => return Err(does_not_fit),
-                    Err(_) => {
-                        hi = s;
-                        s *= 0.9;
+            let start = match PACKED_SHARE * padded_scale(charts, total, cfg) {
+                s if s.is_finite() => s.clamp(top * 1e-3, top),
+                _ => top,
+            };
+            let fit = |s: f64| place_all(charts, &turns, &order, s, 1, cfg);
+            let (mut best, mut hi) = match fit(start) {
+                Ok(r) => {
+                    // Up, in growing steps, while packings fit (never past the area bound).
+                    let (mut best, mut step) = ((start, r), BRACKET_STEP);
+                    loop {
+                        let s = best.0 * step;
+                        if s >= top {
+                            break (best, top);
+                        }
+                        match fit(s) {
+                            Ok(r) => {
+                                best = (s, r);
+                                step *= step;
+                            }
+                            Err(_) => break (best, s),
+                        }
+                    }
+                }
+                Err(_) => {
+                    // Down, in growing steps, until one fits. Below a millionth of the area
+                    // bound every chart is one texel: if that does not fit, the padding and
+                    // chart count are too much for the page.
+                    let (mut hi, mut step) = (start, BRACKET_STEP);
+                    loop {
+                        let s = hi / step;
+                        if s < top * 1e-6 {
+                            return Err(does_not_fit);
+                        }
+                        match fit(s) {
+                            Ok(r) => break ((s, r), hi),
+                            Err(_) => {
+                                hi = s;
+                                step *= step;
+                            }
+                        }
                     }
                 }
             };
@@ -662,7 +692,7 @@ pub fn pack(charts: &[ChartShape], cfg: &PackConfig) -> Result<Atlas, PackError>
                     break;
                 }
                 let mid = (lo * hi).sqrt();
-                match place_all(charts, &turns, &order, mid, 1, cfg) {
+                match fit(mid) {
                     Ok(r) => {
                         lo = mid;
                         best = (mid, r);
@@ -735,6 +765,42 @@ pub fn pack(charts: &[ChartShape], cfg: &PackConfig) -> Result<Atlas, PackError>
         placements,
     })
 }
+
+/// The scale at which the charts' footprints, each grown by its share of the padding (half
+/// of it, plus the bilinear reach the footprints include), would cover the page exactly:
+/// s²·A + s·r·P + N·π·r² = n² for total area A, total perimeter P, N charts and the growth r in
+/// texels (Steiner's formula for a convex chart). Many small charts spend most of the page on
+/// padding, which the bare area bound ignores: 5000 separate quads pack at 0.66 of it and
+/// 0.83 of this.
+fn padded_scale(charts: &[ChartShape], total: f64, cfg: &PackConfig) -> f64 {
+    let r = GROW + cfg.padding as f64 / 2.0;
+    let perimeter: f64 = charts
+        .iter()
+        .map(|c| {
+            let at = |k: usize| c.uv[c.boundary[k % c.boundary.len()] as usize];
+            (0..c.boundary.len())
+                .map(|k| {
+                    let (a, b) = (at(k), at(k + 1));
+                    (a[0] - b[0]).hypot(a[1] - b[1])
+                })
+                .sum::<f64>()
+        })
+        .sum();
+    let page = (cfg.resolution as f64).powi(2);
+    let rings = charts.len() as f64 * std::f64::consts::PI * r * r;
+    let b = r * perimeter;
+    (-b + (b * b + 4.0 * total * (page - rings).max(0.0)).sqrt()) / (2.0 * total)
+}
+
+/// Where the scale search starts, as a share of [`padded_scale`]: the packed scale measured
+/// 0.80-0.91 of it (median 0.86) on the corpus's meshes, DamagedHelmet, the samples and 5000
+/// separate quads at 1024² with 2 px padding.
+const PACKED_SHARE: f64 = 0.86;
+
+/// The scale search's first step from its start, up or down; each further step squares the
+/// last, so a start far off (a page too small for the padding) costs a few packings, not
+/// hundreds. Most starts are within one step of the largest scale that fits.
+const BRACKET_STEP: f64 = 1.04;
 
 /// Scale step of a packing attempt above the search's result: a little above its 0.3 %
 /// resolution, so an attempt never repeats a scale the search already failed at with the same
@@ -1216,6 +1282,30 @@ pub(crate) mod tests {
         let atlas = pack(&shapes(&owned), &cfg).unwrap();
         let util = check(&owned, &atlas, &cfg);
         assert!(util >= 0.95, "{util}");
+    }
+
+    #[test]
+    fn a_page_crowded_by_padding_still_packs_or_says_it_cannot() {
+        // 300 squares on a 128² page with 3 texels of padding: the rings of padding take most
+        // of the page, far below the area bound's scale, and the search must still find one
+        // that fits. 2000 of them cannot fit at all (each needs at least one texel and its
+        // ring): that is an error.
+        let cfg = PackConfig {
+            resolution: 128,
+            padding: 3,
+            ..PackConfig::default()
+        };
+        let owned: Vec<Owned> = (0..300).map(|_| rect(1.0, 1.0)).collect();
+        let atlas = pack(&shapes(&owned), &cfg).unwrap();
+        let util = check(&owned, &atlas, &cfg);
+        // Each square and its share of the padding fill the page at most: a chart of side a
+        // texels takes (a + 3)² of it, so a ≥ 1 texel guarantees 300 · 1 / 128² at least.
+        assert!(util >= 300.0 / (128.0 * 128.0), "{util}");
+        let many: Vec<Owned> = (0..2000).map(|_| rect(1.0, 1.0)).collect();
+        assert!(matches!(
+            pack(&shapes(&many), &cfg),
+            Err(PackError::DoesNotFit { charts: 2000, .. })
+        ));
     }
 
     #[test]
