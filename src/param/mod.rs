@@ -461,18 +461,20 @@ pub fn flatten_with(
         // not solved again: repair rounds only pay for the pieces they changed.
         // An invalid map's crossing, where repair will split it, is found from the map at
         // hand rather than by solving the chart again.
-        let (results, crossings): (Vec<Option<Attempt>>, Vec<Option<FacePair>>) = c
-            .charts
-            .par_iter()
-            .map(|ch| match cache.get(&ch.face_surface) {
+        let (results, crossings): (Vec<Option<Attempt>>, Vec<Option<FacePair>>) = largest_first(
+            c.charts.iter().collect(),
+            |ch| ch.faces.len(),
+            |_, ch| match cache.get(&ch.face_surface) {
                 Some(a) => (a.clone(), None),
                 None => match attempt(surface, ch, Method::Lscm, cfg) {
                     Some(a) if a.check.is_valid() => (Some(a), None),
                     Some(a) => (None, crossing_faces(ch, &a.uv)),
                     None => (None, None),
                 },
-            })
-            .unzip();
+            },
+        )
+        .into_iter()
+        .unzip();
         for (ch, r) in c.charts.iter().zip(&results) {
             cache
                 .entry(ch.face_surface.clone())
@@ -487,12 +489,10 @@ pub fn flatten_with(
         // open there instead of split, when that brings it within the limits and removes
         // most of its angle distortion too: that costs a seam, not a chart.
         if cfg.slit_conformal >= 0.0 {
-            let rescued: Vec<Option<Option<slit::Slit>>> = c
-                .charts
-                .par_iter()
-                .zip(&results)
-                .enumerate()
-                .map(|(ci, (ch, r))| {
+            let rescued: Vec<Option<Option<slit::Slit>>> = largest_first(
+                c.charts.iter().zip(&results).collect(),
+                |(ch, _)| ch.faces.len(),
+                |ci, (ch, r)| {
                     let a = r.as_ref()?;
                     let area = areas[ci];
                     if !needs_split(a, area)
@@ -515,8 +515,8 @@ pub fn flatten_with(
                         cfg,
                         &fits,
                     ))
-                })
-                .collect();
+                },
+            );
             for (ch, r) in c.charts.iter().zip(rescued) {
                 if let Some(r) = r {
                     slit_cache.insert(ch.face_surface.clone(), r);
@@ -587,9 +587,10 @@ pub fn flatten_with(
                 cfg.absorb_share * total_area,
                 &absorb_tried,
             );
-            let trials: Vec<Option<absorb::Merged>> = proposals
-                .par_iter()
-                .map(|&p| {
+            let trials: Vec<Option<absorb::Merged>> = largest_first(
+                proposals.clone(),
+                |p| members[p.small].len() + members[p.host].len(),
+                |_, p| {
                     absorb::try_merge(
                         surface,
                         topo,
@@ -600,8 +601,8 @@ pub fn flatten_with(
                         cfg,
                         &needs_split,
                     )
-                })
-                .collect();
+                },
+            );
             let mut merged = false;
             for (p, t) in proposals.iter().zip(trials) {
                 match t {
@@ -635,27 +636,24 @@ pub fn flatten_with(
         let mut uv = Vec::with_capacity(c.charts.len());
         let mut method = Vec::with_capacity(c.charts.len());
         let mut checks = Vec::with_capacity(c.charts.len());
-        let fallbacks: Vec<Option<Attempt>> = c
-            .charts
-            .par_iter()
-            .zip(&results)
-            .map(|(ch, r)| {
+        let fallbacks: Vec<Option<Attempt>> = largest_first(
+            c.charts.iter().zip(&results).collect(),
+            |(ch, _)| ch.faces.len(),
+            |_, (ch, r)| {
                 if r.is_none() {
                     attempt(surface, ch, Method::MeanValue, cfg)
                 } else {
                     None
                 }
-            })
-            .collect();
+            },
+        );
         // Charts that keep their LSCM map and bend its angles are slit where that helps.
         let (mut c, mut results) = (c, results);
         if cfg.slit_conformal >= 0.0 {
-            let slits: Vec<Option<slit::Slit>> = c
-                .charts
-                .par_iter()
-                .zip(&results)
-                .enumerate()
-                .map(|(ci, (ch, r))| {
+            let slits: Vec<Option<slit::Slit>> = largest_first(
+                c.charts.iter().zip(&results).collect(),
+                |(ch, _)| ch.faces.len(),
+                |ci, (ch, r)| {
                     if let Some(Some(rescued)) = slit_cache.get(&ch.face_surface) {
                         return Some(rescued.clone());
                     }
@@ -671,8 +669,8 @@ pub fn flatten_with(
                         cfg,
                         &fits,
                     )
-                })
-                .collect();
+                },
+            );
             for (ci, s) in slits.into_iter().enumerate() {
                 if let Some(s) = s {
                     c.interior_cuts += s.seams.len();
@@ -700,12 +698,10 @@ pub fn flatten_with(
         }
         // LSCM maps had their first refinement iterations when tried; they get the rest now,
         // and the fallback's maps all of them.
-        let uv: Vec<Vec<[f64; 2]>> = c
-            .charts
-            .par_iter()
-            .zip(uv)
-            .zip(&method)
-            .map(|((ch, (uv, refiner)), m)| match m {
+        let uv: Vec<Vec<[f64; 2]>> = largest_first(
+            c.charts.iter().zip(uv).zip(&method).collect(),
+            |((ch, _), _)| ch.faces.len(),
+            |_, ((ch, (uv, refiner)), m)| match m {
                 Method::Lscm => {
                     let rest = cfg.refine_iterations.saturating_sub(DECIDE_ITERATIONS);
                     finish(surface, ch, uv, cfg, rest, refiner.as_deref())
@@ -721,8 +717,8 @@ pub fn flatten_with(
                         refiner.as_ref(),
                     )
                 }
-            })
-            .collect();
+            },
+        );
         let added = (c.charts.len() + absorbed).saturating_sub(initial_count);
         return Ok(Flattened {
             charts: labels,
@@ -735,6 +731,26 @@ pub fn flatten_with(
             absorbed_charts: absorbed,
         });
     }
+}
+
+/// `f` of each of `items` (with its index), computed in parallel with the items taken
+/// largest first (by `faces`, the size of the chart each stands for), results in `items`'
+/// order. Chart sizes are uneven (one chart can hold a fifth of a scan's faces), and a large
+/// chart started last keeps one core busy while the others wait.
+fn largest_first<T: Send, R: Send>(
+    items: Vec<T>,
+    faces: impl Fn(&T) -> usize,
+    f: impl Fn(usize, T) -> R + Sync + Send,
+) -> Vec<R> {
+    let mut tagged: Vec<(usize, T)> = items.into_iter().enumerate().collect();
+    tagged.sort_by_key(|(i, t)| (std::cmp::Reverse(faces(t)), *i));
+    let mut out: Vec<(usize, R)> = tagged
+        .into_par_iter()
+        .with_max_len(1)
+        .map(|(i, t)| (i, f(i, t)))
+        .collect();
+    out.sort_unstable_by_key(|r| r.0);
+    out.into_iter().map(|r| r.1).collect()
 }
 
 /// The surface faces on the two boundary edges that cross in the chart's LSCM map, when
