@@ -391,8 +391,8 @@ fn inspect_text(r: &InspectReport) -> String {
     );
     let _ = writeln!(
         s,
-        "           {} non-manifold edges split, {} vertices split into {} extra",
-        c.non_manifold_edges, c.split_vertices, c.added_vertices
+        "           {} faces re-wound to match their neighbours; {} non-manifold edges split, {} vertices split into {} extra",
+        c.rewound_faces, c.non_manifold_edges, c.split_vertices, c.added_vertices
     );
     let sf = &r.surface;
     let _ = writeln!(

@@ -156,8 +156,8 @@ pub fn inspect(
     cfg: &CleanConfig,
     segment: Option<&SegmentConfig>,
 ) -> Result<InspectReport, InspectError> {
-    let mesh = &asset.mesh;
-    let (surface, cleanup) = clean::clean(mesh, cfg)?;
+    let (rewound, surface, cleanup) = clean::clean_oriented(&asset.mesh, cfg)?;
+    let mesh = rewound.as_ref().unwrap_or(&asset.mesh);
     let topo = Topology::build(&surface.faces, surface.positions.len())?;
     let (lo, hi) = mesh.bounds().unwrap_or(([0.0; 3], [0.0; 3]));
     let distinct = |ids: &[u32]| {

@@ -8,7 +8,9 @@
 //!    face with the same winding are set aside, each with a *host* face whose chart it will
 //!    borrow UVs from; a face repeating another with the opposite winding (a double-sided
 //!    copy: foliage cards, cloth) is a surface of its own, the *back layer*, on vertices of its
-//!    own, so each side gets texels of its own instead of a point;
+//!    own, so each side gets texels of its own instead of a point; with `orient =
+//!    "consistent"`, faces wound against their neighbours are turned over (and
+//!    [`clean_oriented`] gives the mesh with them turned, for the stages and the output);
 //! 4. non-manifold edges (more than two faces, or two faces winding the same way) are split
 //!    into manifold pairs and boundaries, and vertices whose faces form several fans are split
 //!    into one vertex per fan.
@@ -34,6 +36,18 @@ pub enum NonFinitePolicy {
     DropFaces,
 }
 
+/// What to do with faces wound against their neighbours.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Orient {
+    /// Re-wind them (the output's too) so each connected surface runs one way, the way most
+    /// of its area already does.
+    #[default]
+    Consistent,
+    /// Keep the file's winding: such faces are charted apart from their neighbours.
+    Keep,
+}
+
 /// Cleanup settings (the `[cleanup]` config section).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
@@ -45,6 +59,8 @@ pub struct CleanConfig {
     /// Drop degenerate and duplicate faces from the output instead of giving them UVs borrowed
     /// from a neighbouring chart.
     pub drop_degenerate: bool,
+    /// Faces wound against their neighbours: re-wound, or kept (see [`Orient`]).
+    pub orient: Orient,
 }
 
 impl Default for CleanConfig {
@@ -53,6 +69,7 @@ impl Default for CleanConfig {
             weld_tolerance: 1e-6,
             non_finite: NonFinitePolicy::Error,
             drop_degenerate: false,
+            orient: Orient::Consistent,
         }
     }
 }
@@ -108,6 +125,8 @@ pub struct CleanupReport {
     pub duplicate_faces: usize,
     /// Faces repeating another with opposite winding: kept, as the back layer.
     pub double_sided_faces: usize,
+    /// Faces re-wound to run the way their neighbours do (see [`Surface::rewound`]).
+    pub rewound_faces: usize,
     /// Edges shared by more than two faces, or by two faces winding the same way.
     pub non_manifold_edges: usize,
     /// Points that had to be split into several surface vertices (non-manifold vertices,
@@ -143,6 +162,9 @@ pub struct Surface {
     pub vertex_point: Vec<u32>,
     /// Welded point per input vertex.
     pub input_point: Vec<u32>,
+    /// Input faces whose surface face runs their corners the other way (`orient =
+    /// "consistent"`), ascending: the output writes them that way too.
+    pub rewound: Vec<u32>,
 }
 
 /// A cleanup failure the configuration does not allow us to work around.
@@ -165,6 +187,96 @@ pub enum CleanError {
     /// The non-manifold resolution did not converge (a bug, reported instead of looping).
     #[error("could not make the surface manifold after {0} rounds")]
     NonManifold(usize),
+}
+
+/// The faces (indices into `faces`, triangles over welded points) to re-wind so that every
+/// edge two faces share runs one way in one and the other way in the other, as on any
+/// orientable surface a file winds consistently. Files exported from CAD and scans sometimes
+/// wind a scatter of faces backwards; left as they are, each such face meets its neighbours
+/// along edges that run the same way, which cleanup must split, and the surface falls apart
+/// into islands of a face or two.
+///
+/// Faces are joined across edges exactly two of them share. Each connected set keeps the
+/// winding of the larger area (`area` per face), its other faces are listed, in order. A set
+/// that cannot be wound consistently (a Möbius band) keeps the winding its first face reached
+/// each face with; its remaining conflicts are split by cleanup as before.
+fn against_neighbours(faces: &[[u32; 3]], area: impl Fn(usize) -> f64) -> Vec<usize> {
+    let n = faces.len();
+    let mut pairs: Vec<(u32, u32, bool)> = Vec::new();
+    let mut start = vec![0u32; n + 1];
+    let from = |h: u32| topology::endpoints(faces, h).0;
+    for run in topology::runs(&topology::edge_runs(faces)) {
+        if let [(_, h0), (_, h1)] = run {
+            let (f, g) = (h0 / 3, h1 / 3);
+            if f != g {
+                // Both run it the same way: one of the two is wound against the other.
+                pairs.push((f, g, from(*h0) == from(*h1)));
+                start[f as usize + 1] += 1;
+                start[g as usize + 1] += 1;
+            }
+        }
+    }
+    if pairs.iter().all(|p| !p.2) {
+        return Vec::new();
+    }
+    for f in 0..n {
+        start[f + 1] += start[f];
+    }
+    let mut fill = start.clone();
+    let mut adj = vec![(0u32, false); start[n] as usize];
+    for &(f, g, against) in &pairs {
+        adj[fill[f as usize] as usize] = (g, against);
+        fill[f as usize] += 1;
+        adj[fill[g as usize] as usize] = (f, against);
+        fill[g as usize] += 1;
+    }
+    // Flood each connected set from its first face: `turned` marks faces wound against it.
+    let mut turned: Vec<Option<bool>> = vec![None; n];
+    let mut out = Vec::new();
+    let mut queue = std::collections::VecDeque::new();
+    for root in 0..n {
+        if turned[root].is_some() {
+            continue;
+        }
+        turned[root] = Some(false);
+        queue.push_back(root as u32);
+        let mut members = Vec::new();
+        let mut area_turned = [0.0f64; 2];
+        while let Some(f) = queue.pop_front() {
+            let t = turned[f as usize].unwrap_or(false);
+            members.push(f as usize);
+            area_turned[usize::from(t)] += area(f as usize);
+            for &(g, against) in &adj[start[f as usize] as usize..start[f as usize + 1] as usize] {
+                if turned[g as usize].is_none() {
+                    turned[g as usize] = Some(t ^ against);
+                    queue.push_back(g);
+                }
+            }
+        }
+        // Keep the winding most of the area has (the first face's on a tie).
+        let flip = area_turned[1] <= area_turned[0];
+        out.extend(members.into_iter().filter(|&f| turned[f] == Some(flip)));
+    }
+    out.sort_unstable();
+    out
+}
+
+/// [`clean`], and the mesh with the faces cleanup re-wound ([`Surface::rewound`]) re-wound,
+/// when there are any: the mesh the stages and the output then work on, whose faces' corners
+/// match the surface's.
+pub fn clean_oriented(
+    mesh: &Mesh,
+    cfg: &CleanConfig,
+) -> Result<(Option<Mesh>, Surface, CleanupReport), CleanError> {
+    let (surface, report) = clean(mesh, cfg)?;
+    let rewound = (!surface.rewound.is_empty()).then(|| {
+        let mut m = mesh.clone();
+        for &f in &surface.rewound {
+            m.faces[f as usize].swap(1, 2);
+        }
+        m
+    });
+    Ok((rewound, surface, report))
 }
 
 /// Cleans `mesh` into a manifold [`Surface`] and reports what was done.
@@ -264,6 +376,21 @@ pub fn clean(mesh: &Mesh, cfg: &CleanConfig) -> Result<(Surface, CleanupReport),
             }
         })
         .collect();
+
+    // 3b. Faces wound against their neighbours (see `against_neighbours`), turned over.
+    let mut welded = welded;
+    let mut rewound = Vec::new();
+    if cfg.orient == Orient::Consistent {
+        let area = |i: usize| {
+            let [a, b, c] = mesh.faces[active[i] as usize].map(|v| mesh.positions[v as usize]);
+            norm(cross(sub(b, a), sub(c, a)))
+        };
+        for i in against_neighbours(&welded, area) {
+            welded[i].swap(1, 2);
+            rewound.push(active[i]);
+        }
+    }
+    report.rewound_faces = rewound.len();
 
     // Host faces for collapsed ones: any surviving face sharing a point, lowest index first.
     let mut point_face: Vec<u32> = vec![NONE; point_pos.len()];
@@ -375,6 +502,7 @@ pub fn clean(mesh: &Mesh, cfg: &CleanConfig) -> Result<(Surface, CleanupReport),
         face_source: active,
         vertex_point,
         input_point,
+        rewound,
     };
     Ok((surface, report))
 }
@@ -544,6 +672,84 @@ mod tests {
 
     fn reversed(f: &[[u32; 3]]) -> Vec<[u32; 3]> {
         f.iter().map(|&[a, b, c]| [a, c, b]).collect()
+    }
+
+    #[test]
+    fn faces_wound_against_their_neighbours_are_rewound_to_the_majority() {
+        // A torus with every fifth face written backwards: kept, each meets its neighbours
+        // along same-direction edges and the surface falls apart; re-wound, it is one closed
+        // torus again, each edge run once each way.
+        let m = crate::mesh::primitives::torus(1.0, 0.4, 24, 12);
+        let mut bad = m.clone();
+        let turned: Vec<u32> = (0..m.faces.len() as u32).filter(|f| f % 5 == 2).collect();
+        for &f in &turned {
+            bad.faces[f as usize].swap(1, 2);
+        }
+        let cfg = CleanConfig::default();
+        assert!(clean(&m, &cfg).unwrap().0.rewound.is_empty());
+        let (fixed, s, r) = clean_oriented(&bad, &cfg).unwrap();
+        assert_eq!(s.rewound, turned);
+        assert_eq!(r.rewound_faces, turned.len());
+        assert_eq!(fixed.map(|f| f.faces), Some(m.faces.clone()));
+        assert_eq!(r.non_manifold_edges, 0);
+        let t = Topology::build(&s.faces, s.positions.len()).unwrap();
+        assert_eq!(t.components.len(), 1);
+        assert!(t.components[0].is_closed() && t.components[0].genus == 1);
+        // Kept, the same faces are charted apart: non-manifold edges, many components.
+        let keep = CleanConfig {
+            orient: Orient::Keep,
+            ..cfg
+        };
+        let (none, s, r) = clean_oriented(&bad, &keep).unwrap();
+        assert!(none.is_none() && r.rewound_faces == 0 && r.non_manifold_edges > 0);
+        let t = Topology::build(&s.faces, s.positions.len()).unwrap();
+        assert!(t.components.len() > 1);
+    }
+
+    #[test]
+    fn rewinding_leaves_double_sided_copies_duplicates_and_mobius_bands_alone() {
+        let (p, f) = tetrahedron();
+        let cfg = CleanConfig::default();
+        // Inside-out copy: a back layer, not faces to turn; a same-winding repeat: a duplicate.
+        let mut faces = f.clone();
+        faces.extend(reversed(&f));
+        faces.push(f[1]);
+        let rewound = |faces: Vec<[u32; 3]>| {
+            let (s, _) = clean(&Mesh::from_triangles(p.clone(), faces, "t"), &cfg).unwrap();
+            s.rewound
+        };
+        assert!(rewound(faces).is_empty());
+        // The larger side keeps its winding: one reversed face of four turns back, whichever.
+        let mut faces = f.clone();
+        faces[3].swap(1, 2);
+        assert_eq!(rewound(faces), vec![3]);
+        // A Möbius band (a strip of 8 quads joined with a half twist) cannot be wound one
+        // way: cleanup still makes a valid surface of it.
+        let n = 8;
+        let mut pos = Vec::new();
+        for i in 0..n {
+            let a = i as f64 / n as f64 * std::f64::consts::TAU;
+            let tw = a / 2.0;
+            for s in [-0.3f64, 0.3] {
+                let r = 1.0 + s * tw.cos();
+                pos.push([r * a.cos(), r * a.sin(), s * tw.sin()]);
+            }
+        }
+        let mut faces = Vec::new();
+        for i in 0..n {
+            let (a, b) = (2 * i, 2 * i + 1);
+            let (c, d) = if i + 1 < n {
+                (2 * i + 2, 2 * i + 3)
+            } else {
+                (1, 0)
+            };
+            faces.push([a as u32, c as u32, d as u32]);
+            faces.push([a as u32, d as u32, b as u32]);
+        }
+        let band = Mesh::from_triangles(pos, faces, "m");
+        let (_, s, _) = clean_oriented(&band, &cfg).unwrap();
+        assert_eq!(s.faces.len(), 2 * n);
+        assert!(Topology::build(&s.faces, s.positions.len()).is_ok());
     }
 
     #[test]

@@ -186,8 +186,9 @@ pub fn in_shard(name: &str, k: u32, n: u32) -> bool {
 /// (`max_chart_length`). 16: packing attempts stop after 8 failures in a row. 17: small charts
 /// are absorbed into a neighbour (`absorb_share`); flat-shaded inputs' split normals are not
 /// seams. 18: charts wrapped around a hole are split (`sprawl_pocket`); 19: pockets half as
-/// deep as wide count. 20: the scale search starts from a padding-aware estimate.
-const OUTPUT_REVISION: u32 = 20;
+/// deep as wide count. 20: the scale search starts from a padding-aware estimate. 21: faces
+/// wound against their neighbours are re-wound (`orient`).
+const OUTPUT_REVISION: u32 = 21;
 
 /// The asset's content key: unfold's version, the run settings, the effective config, the
 /// input's bytes and those of the files a `.gltf` references. `None` if the input cannot be

@@ -121,6 +121,11 @@ fn warnings(
         "duplicate face(s) set aside: UVs on a point of the face they repeat",
     );
     say(
+        c.rewound_faces,
+        "face(s) wound against their neighbours re-wound to match ([cleanup] orient = \"keep\" \
+         keeps their winding and charts them apart)",
+    );
+    say(
         c.non_manifold_edges,
         "non-manifold edge(s) split into separate sheets",
     );
@@ -210,9 +215,10 @@ pub fn unwrap_observed(
     cfg: &Config,
     stage_done: &dyn Fn(Stage),
 ) -> Result<Unwrapped, PipelineError> {
-    let mesh = &asset.mesh;
     let t0 = Instant::now();
-    let (surface, cleanup) = clean::clean(mesh, &cfg.cleanup)?;
+    let (rewound, surface, cleanup) = clean::clean_oriented(&asset.mesh, &cfg.cleanup)?;
+    // Faces re-wound to match their neighbours are written re-wound too.
+    let mesh = rewound.as_ref().unwrap_or(&asset.mesh);
     let topo = Topology::build(&surface.faces, surface.positions.len())?;
     stage_done(Stage::Clean);
     let t1 = Instant::now();

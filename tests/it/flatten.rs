@@ -822,3 +822,59 @@ fn a_small_chart_joins_its_neighbour_unless_a_seam_constraint_parts_them() {
     let alone = on.cut.charts.iter().find(|c| c.faces.len() == 1).unwrap();
     assert_eq!(Some(alone.face_surface[0] as usize), walled_surface);
 }
+
+#[test]
+fn faces_wound_backwards_are_rewound_and_unwrap_as_the_consistent_mesh_does() {
+    // The torus sample with every seventh face written backwards: re-wound by cleanup, it is
+    // the sample again, and so is the output, byte for byte. Kept as written (orient =
+    // "keep"), those faces are charted apart from their neighbours.
+    let dir = temp_dir("unwrap-rewound");
+    let torus = Path::new(env!("CARGO_MANIFEST_DIR")).join("samples/torus.obj");
+    let text = std::fs::read_to_string(&torus).unwrap();
+    let mut k = 0;
+    let mixed: String = text
+        .lines()
+        .map(|l| {
+            let t: Vec<&str> = l.split_whitespace().collect();
+            if t.first() == Some(&"f") {
+                k += 1;
+                if k % 7 == 0 {
+                    return format!("f {} {} {}\n", t[1], t[3], t[2]);
+                }
+            }
+            format!("{l}\n")
+        })
+        .collect();
+    let src = dir.join("torus.obj");
+    std::fs::write(&src, mixed).unwrap();
+    let (o, out, r) = unwrap_with_report(&src, &dir);
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("re-wound"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert_eq!(r["cleanup"]["rewound_faces"], (k / 7) as u64);
+    let clean_dir = temp_dir("unwrap-rewound-ref");
+    let (_, reference, r0) = unwrap_with_report(&torus, &clean_dir);
+    assert_eq!(
+        std::fs::read(&out).unwrap(),
+        std::fs::read(&reference).unwrap()
+    );
+    let keep = dir.join("keep.toml");
+    std::fs::write(&keep, "[cleanup]\norient = \"keep\"\n").unwrap();
+    let rep = dir.join("keep.json");
+    let o = unfold(&[
+        "unwrap",
+        src.to_str().unwrap(),
+        "-o",
+        dir.join("keep.obj").to_str().unwrap(),
+        "--config",
+        keep.to_str().unwrap(),
+        "--report",
+        rep.to_str().unwrap(),
+    ]);
+    assert_success(&o);
+    let kept: serde_json::Value = serde_json::from_slice(&std::fs::read(&rep).unwrap()).unwrap();
+    assert_eq!(kept["cleanup"]["rewound_faces"], 0);
+    assert!(kept["charts"]["charts"].as_u64() > r0["charts"]["charts"].as_u64());
+}
