@@ -318,6 +318,10 @@ impl Refiner {
 /// An L-BFGS curvature pair: step s, gradient change y, and ρ = 1 / yᵀs.
 type Pair = (Vec<[f64; 2]>, Vec<[f64; 2]>, f64);
 
+/// Energy per unit of area below which a map is as good as optimal: angles within about 1e-6
+/// of conformal, areas within 1e-6 of their 3D size.
+const NEGLIGIBLE: f64 = 1e-12;
+
 fn lbfgs(
     tris: &[Tri],
     precond: Option<&Precond>,
@@ -331,6 +335,13 @@ fn lbfgs(
     let mut fx = gradient(tris, &x, eps, &mut g);
     if !fx.is_finite() {
         return None;
+    }
+    // The energy is an area-weighted sum of terms that vanish on an isometry, so this is as
+    // good as zero: a chart that lies flat (a planar face, a developable patch) is done, where
+    // its iterations went on halving noise, and on a 100k-face plane cost 600 ms.
+    let negligible = NEGLIGIBLE * tris.iter().map(|t| t.area).sum::<f64>();
+    if fx <= negligible {
+        return Some(x);
     }
     const M: usize = 8;
     // Curvature pairs (s, y) with ρ = 1 / yᵀs, oldest first. A pair's vectors are reused
@@ -430,7 +441,7 @@ fn lbfgs(
         );
         y.clear();
         y.extend(gn.iter().zip(&g).map(|(a, b)| [a[0] - b[0], a[1] - b[1]]));
-        let converged = (fx - fn_).abs() <= 1e-9 * fx.abs().max(1e-300);
+        let converged = (fx - fn_).abs() <= 1e-9 * fx.abs().max(negligible) || fn_ <= negligible;
         let sy = dotv(&s, &y);
         if sy > 1e-300 {
             if hist.len() == M
@@ -498,6 +509,23 @@ mod tests {
         for (a, b) in r.iter().zip(&uv) {
             assert!((a[0] - b[0]).abs() < 1e-12 && (a[1] - b[1]).abs() < 1e-12);
         }
+        // A planar grid laid flat and turned, off by noise a solver leaves (1e-10 of its
+        // size): nothing worth gaining, so the map comes back as it went in, not nudged by
+        // iterations over rounding noise.
+        let (pos, faces, _) = crate::param::tests::grid_surface(30, |u, v| [u, v * 1.3, 0.0]);
+        let (c, s) = (0.6f64, 0.8f64);
+        let mut noise = crate::pack::tests::rng(7);
+        let uv: Vec<[f64; 2]> = pos
+            .iter()
+            .map(|p| {
+                let (dx, dy) = (1e-10 * (noise() - 0.5), 1e-10 * (noise() - 0.5));
+                [
+                    c * p[0] - s * p[1] + 2.0 + dx,
+                    s * p[0] + c * p[1] - 1.0 + dy,
+                ]
+            })
+            .collect();
+        assert_eq!(refine(&pos, &faces, &uv, 0.98, 20).unwrap(), uv);
     }
 
     /// On a curved chart the preconditioned iteration gets most of the way in a few steps:
