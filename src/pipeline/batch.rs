@@ -187,8 +187,9 @@ pub fn in_shard(name: &str, k: u32, n: u32) -> bool {
 /// are absorbed into a neighbour (`absorb_share`); flat-shaded inputs' split normals are not
 /// seams. 18: charts wrapped around a hole are split (`sprawl_pocket`); 19: pockets half as
 /// deep as wide count. 20: the scale search starts from a padding-aware estimate. 21: faces
-/// wound against their neighbours are re-wound (`orient`).
-const OUTPUT_REVISION: u32 = 21;
+/// wound against their neighbours are re-wound (`orient`). 22: refinement stops at negligible
+/// energy (flat charts' last digits).
+const OUTPUT_REVISION: u32 = 22;
 
 /// The asset's content key: unfold's version, the run settings, the effective config, the
 /// input's bytes and those of the files a `.gltf` references. `None` if the input cannot be
