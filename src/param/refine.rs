@@ -295,23 +295,33 @@ pub fn refine(
 
 /// One chart's refinement problem. Its triangle constants and factorised preconditioner
 /// depend on the 3D triangles alone, so a chart refined in two passes (a few iterations to
-/// judge the chart, the rest once it is kept) sets up and factorises once.
+/// judge the chart, the rest once it is kept) sets up and factorises once; and only when an
+/// iteration needs it, so a chart that lies flat (whose map is already a minimum) never does.
 pub struct Refiner {
     tris: Vec<Tri>,
-    precond: Option<Precond>,
+    vertices: usize,
+    precond: std::sync::OnceLock<Option<Precond>>,
 }
 
 impl Refiner {
     /// `None` when a triangle has no area.
     pub fn new(positions: &[[f64; 3]], faces: &[[u32; 3]]) -> Option<Refiner> {
         let tris = setup(positions, faces)?;
-        let precond = Precond::new(&tris, positions.len());
-        Some(Refiner { tris, precond })
+        Some(Refiner {
+            tris,
+            vertices: positions.len(),
+            precond: std::sync::OnceLock::new(),
+        })
     }
 
     /// [`refine`] on this chart, `uv` over its vertices.
     pub fn run(&self, uv: &[[f64; 2]], eps: f64, iterations: u32) -> Option<Vec<[f64; 2]>> {
-        lbfgs(&self.tris, self.precond.as_ref(), uv, eps, iterations)
+        let precond = || {
+            self.precond
+                .get_or_init(|| Precond::new(&self.tris, self.vertices))
+                .as_ref()
+        };
+        lbfgs(&self.tris, precond, uv, eps, iterations)
     }
 }
 
@@ -322,9 +332,9 @@ type Pair = (Vec<[f64; 2]>, Vec<[f64; 2]>, f64);
 /// of conformal, areas within 1e-6 of their 3D size.
 const NEGLIGIBLE: f64 = 1e-12;
 
-fn lbfgs(
+fn lbfgs<'p>(
     tris: &[Tri],
-    precond: Option<&Precond>,
+    precond: impl Fn() -> Option<&'p Precond>,
     uv: &[[f64; 2]],
     eps: f64,
     iterations: u32,
@@ -343,6 +353,7 @@ fn lbfgs(
     if fx <= negligible {
         return Some(x);
     }
+    let precond = precond();
     const M: usize = 8;
     // Curvature pairs (s, y) with ρ = 1 / yᵀs, oldest first. A pair's vectors are reused
     // once it leaves the history, as are the direction, trial point and new gradient: a
