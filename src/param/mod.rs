@@ -60,6 +60,12 @@ const POCKET_DEPTH: f64 = 0.5;
 /// the page (a single chart of a 1.5:1 plane) gains nothing from a seam.
 const LENGTH_ASPECT: f64 = 2.0;
 
+/// A piece of a chart split for its length counts as shorter, and may be split for length
+/// again, when its long side is under this share of the chart's: halves cut across come out
+/// about half as long, halves cut lengthwise (all a mesh of full-length triangles allows) as
+/// long as before.
+const LENGTH_PROGRESS: f64 = 0.9;
+
 /// How many times a chart may be halved before the convex fallback takes over.
 pub const MAX_SPLIT_DEPTH: u32 = 6;
 
@@ -425,6 +431,11 @@ pub fn flatten_with(
     let initial_count = initial.count as usize;
     let mut labels = initial.clone();
     let mut depth = vec![0u32; surface.faces.len()];
+    // Per face, the long side of the chart it was in when that chart was split for its
+    // length (infinite if it never was): a piece no shorter than that shows the mesh cannot
+    // be cut across there (a strip of triangles as long as the chart), and is not split for
+    // length again, which would only slice it into ever thinner strips.
+    let mut split_length = vec![f64::INFINITY; surface.faces.len()];
     let mut repaired_initial = vec![false; initial_count];
     let mut cache: crate::hash::FastMap<Vec<u32>, Option<Attempt>> =
         crate::hash::FastMap::default();
@@ -440,13 +451,13 @@ pub fn flatten_with(
             && long > cfg.max_chart_length * total_area.sqrt()
             && long > LENGTH_ASPECT * short
     };
-    let sprawls = |a: &Attempt, area: f64| {
+    let hollow = |a: &Attempt, area: f64| {
         let rect_area = a.rect_sides.0 * a.rect_sides.1;
-        (rect_area > cfg.sprawl_share * total_area
+        rect_area > cfg.sprawl_share * total_area
             && (area < cfg.sprawl_fill * rect_area
-                || (cfg.sprawl_pocket > 0.0 && a.pocket > cfg.sprawl_pocket * area)))
-            || too_long(a)
+                || (cfg.sprawl_pocket > 0.0 && a.pocket > cfg.sprawl_pocket * area))
     };
+    let sprawls = |a: &Attempt, area: f64| hollow(a, area) || too_long(a);
     let needs_split = |a: &Attempt, area: f64| {
         a.stretch > limit || a.conformal > conformal_limit || sprawls(a, area)
     };
@@ -525,16 +536,32 @@ pub fn flatten_with(
         }
         let mut split_any = false;
         for (ci, r) in results.iter().enumerate() {
+            let ch = &c.charts[ci];
+            // Too long, and for nothing else, but no shorter than before its last split for
+            // length: that split sliced it lengthwise, and so would the next.
+            let sliced = |a: &Attempt| {
+                let before = ch
+                    .face_surface
+                    .iter()
+                    .map(|&f| split_length[f as usize])
+                    .fold(0.0, f64::max);
+                too_long(a)
+                    && a.stretch <= limit
+                    && a.conformal <= conformal_limit
+                    && !hollow(a, areas[ci])
+                    && a.rect_sides.0 >= LENGTH_PROGRESS * before
+            };
             // Valid and within the distortion limits: done. Valid but distorted: split while
             // the depth allows, else keep it (LSCM beats the fallback on distortion).
-            let stretched = r.as_ref().is_some_and(|a| needs_split(a, areas[ci]));
+            let stretched = r
+                .as_ref()
+                .is_some_and(|a| needs_split(a, areas[ci]) && !sliced(a));
             let slit_open = slit_cache
                 .get(&c.charts[ci].face_surface)
                 .is_some_and(|s| s.is_some());
             if r.is_some() && (!stretched || slit_open) {
                 continue;
             }
-            let ch = &c.charts[ci];
             let d = ch
                 .face_surface
                 .iter()
@@ -569,6 +596,11 @@ pub fn flatten_with(
                 };
                 for &f in &ch.face_surface {
                     depth[f as usize] = d + 1;
+                }
+                if let Some(a) = r.as_ref().filter(|a| too_long(a)) {
+                    for &f in &ch.face_surface {
+                        split_length[f as usize] = a.rect_sides.0;
+                    }
                 }
                 split_any = true;
             }

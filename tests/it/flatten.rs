@@ -655,6 +655,28 @@ fn a_strip_longer_than_the_page_is_wide_is_cut_into_pieces_that_stack() {
     assert_eq!(cut.distortion.flipped_faces, 0);
 }
 
+#[test]
+fn a_strip_that_can_only_be_cut_lengthwise_is_not_sliced_into_slivers() {
+    // A 20:1 open cylinder of one ring of full-height triangles (a pipe exported with no rows
+    // in between): its charts are too long for the page, but every cut runs along them, so
+    // halves come out as long as before. Cutting on would slice them into ever thinner strips,
+    // doubling the chart count at every depth (192 charts); one cut shows it, then they stay.
+    let asset = Asset {
+        path: "pipe.obj".into(),
+        mesh: unfold::mesh::primitives::open_cylinder(0.5, 10.0, 2000, 1),
+        origin: unfold::mesh::Origin::Obj(Default::default()),
+    };
+    let s = unwrap_with(&asset, |_| {});
+    let initial = s.charts.charts - s.added_charts;
+    assert!(
+        s.added_charts <= 2 * initial && s.charts.charts <= 12,
+        "{} charts, {} added to {initial}",
+        s.charts.charts,
+        s.added_charts
+    );
+    assert_eq!(s.distortion.flipped_faces, 0);
+}
+
 /// A right cone of height `h` over the unit circle as one chart: `n` rulings, `rings` rings.
 /// Its trapezoids are planar, so all of its curvature sits at the apex (surface vertex 0).
 fn cone(
