@@ -251,6 +251,7 @@ pub fn triangles_overlap(a: &[[f64; 2]; 3], b: &[[f64; 2]; 3]) -> bool {
 /// across charts). Candidates come from a uniform grid over the triangles' bounding boxes,
 /// so the cost is about linear for a valid atlas.
 pub fn overlapping_pairs(tris: &[[[f64; 2]; 3]]) -> usize {
+    use rayon::prelude::*;
     let n = tris.len();
     if n < 2 {
         return 0;
@@ -275,20 +276,41 @@ pub fn overlapping_pairs(tris: &[[[f64; 2]; 3]]) -> usize {
             hi[k] = hi[k].max(b[1][k]);
         }
     }
+    if !(lo[0].is_finite() && lo[1].is_finite() && hi[0].is_finite() && hi[1].is_finite()) {
+        return 0;
+    }
     let side = (n as f64).sqrt().ceil().clamp(1.0, 2048.0) as usize;
-    let ext = [(hi[0] - lo[0]).max(1e-300), (hi[1] - lo[1]).max(1e-300)];
-    let cell = |x: f64, k: usize| (((x - lo[k]) / ext[k] * side as f64) as usize).min(side - 1);
-    let cells = |b: &[[f64; 2]; 2]| {
-        let (x0, x1) = (cell(b[0][0], 0), cell(b[1][0], 0));
-        let (y0, y1) = (cell(b[0][1], 1), cell(b[1][1], 1));
-        (y0..=y1).flat_map(move |y| (x0..=x1).map(move |x| y * side + x))
-    };
+    // Grid units, the far edge just inside the last cell.
+    let ext = [0, 1].map(|k| (hi[k] - lo[k]).max(1e-300) * (1.0 + 1e-9));
+    let to_grid = |p: [f64; 2]| [0, 1].map(|k| (p[k] - lo[k]) / ext[k] * side as f64);
+    // The cells each triangle meets, not those its box does: a long thin triangle laid
+    // across the atlas (a pipe's full-length sliver) meets a line of cells where its box
+    // covers a square of them, and every other such triangle's box with it.
+    let cells: Vec<Vec<u32>> = tris
+        .par_iter()
+        .map(|t| {
+            let runs = crate::pack::raster::rasterize(std::iter::once(t.map(to_grid)), 0.0);
+            let mut out = Vec::new();
+            for (k, row) in runs.rows.iter().enumerate() {
+                let y = runs.y0 + k as i32;
+                if y < 0 || y >= side as i32 {
+                    continue;
+                }
+                for &(a, b) in row {
+                    for x in a.max(0)..b.min(side as i32) {
+                        out.push(y as u32 * side as u32 + x as u32);
+                    }
+                }
+            }
+            out
+        })
+        .collect();
     // Cells as one flat array (counting sort): start[c]..start[c + 1] lists the triangles
-    // whose box meets cell c, in index order.
+    // meeting cell c, in index order.
     let mut start = vec![0u32; side * side + 1];
-    for b in &boxes {
-        for c in cells(b) {
-            start[c + 1] += 1;
+    for cs in &cells {
+        for &c in cs {
+            start[c as usize + 1] += 1;
         }
     }
     for c in 0..side * side {
@@ -296,40 +318,33 @@ pub fn overlapping_pairs(tris: &[[[f64; 2]; 3]]) -> usize {
     }
     let mut fill = start.clone();
     let mut members = vec![0u32; start[side * side] as usize];
-    for (i, b) in boxes.iter().enumerate() {
-        for c in cells(b) {
-            members[fill[c] as usize] = i as u32;
-            fill[c] += 1;
+    for (i, cs) in cells.iter().enumerate() {
+        for &c in cs {
+            members[fill[c as usize] as usize] = i as u32;
+            fill[c as usize] += 1;
         }
     }
-    // Each triangle tests the earlier ones sharing a cell with it, in parallel; interiors can
-    // only meet where the boxes overlap with positive area. A pair sharing several cells is
-    // tested in one only: the cell holding the lower-left corner of the boxes' overlap. The
-    // count is an integer sum, the same for any thread count.
-    use rayon::prelude::*;
+    // Each triangle tests the earlier ones it shares a cell with (each once), in parallel;
+    // interiors can only meet where the boxes overlap with positive area. The count is an
+    // integer sum, the same for any thread count.
     (0..n)
         .into_par_iter()
-        .map(|i| {
+        .map_init(Vec::new, |near: &mut Vec<u32>, i| {
+            near.clear();
+            for &c in &cells[i] {
+                let m = &members[start[c as usize] as usize..start[c as usize + 1] as usize];
+                near.extend(m.iter().take_while(|&&j| (j as usize) < i));
+            }
+            near.sort_unstable();
+            near.dedup();
             let b = &boxes[i];
-            cells(b)
-                .map(|c| {
-                    members[start[c] as usize..start[c + 1] as usize]
-                        .iter()
-                        .take_while(|&&j| (j as usize) < i)
-                        .filter(|&&j| {
-                            let o = &boxes[j as usize];
-                            o[0][0] < b[1][0]
-                                && b[0][0] < o[1][0]
-                                && o[0][1] < b[1][1]
-                                && b[0][1] < o[1][1]
-                                && cell(o[0][1].max(b[0][1]), 1) * side
-                                    + cell(o[0][0].max(b[0][0]), 0)
-                                    == c
-                        })
-                        .filter(|&&j| triangles_overlap(&tris[i], &tris[j as usize]))
-                        .count()
+            near.iter()
+                .filter(|&&j| {
+                    let o = &boxes[j as usize];
+                    o[0][0] < b[1][0] && b[0][0] < o[1][0] && o[0][1] < b[1][1] && b[0][1] < o[1][1]
                 })
-                .sum::<usize>()
+                .filter(|&&j| triangles_overlap(&tris[i], &tris[j as usize]))
+                .count()
         })
         .sum()
 }
@@ -370,6 +385,31 @@ mod overlap_tests {
             }
         }
         assert!(brute > 50, "{brute}");
+        assert_eq!(overlapping_pairs(&tris), brute);
+    }
+
+    #[test]
+    fn long_thin_triangles_across_the_atlas_are_counted_exactly() {
+        // A fan of 300 full-length slivers laid diagonally (a pipe's strip turned): each meets
+        // a line of grid cells and only its neighbours, though every box covers most of the
+        // grid; plus slivers that cross the fan and a small triangle on it. Every overlapping
+        // pair counted exactly once.
+        let sliver = |t: f64, w: f64| {
+            let (a, b) = ([t, 0.0], [1.0 + t, 1.0]);
+            [a, b, [t + w, 0.0]]
+        };
+        let mut tris: Vec<[[f64; 2]; 3]> =
+            (0..300).map(|k| sliver(k as f64 * 0.002, 0.002)).collect();
+        tris.push([[0.0, 0.5], [1.6, 0.4], [0.0, 0.52]]);
+        tris.push([[0.3, 0.0], [0.35, 1.0], [0.31, 0.0]]);
+        tris.push([[0.7, 0.45], [0.72, 0.45], [0.71, 0.47]]);
+        let mut brute = 0;
+        for i in 0..tris.len() {
+            for j in 0..i {
+                brute += usize::from(triangles_overlap(&tris[i], &tris[j]));
+            }
+        }
+        assert!(brute > 100, "{brute}");
         assert_eq!(overlapping_pairs(&tris), brute);
     }
 }
