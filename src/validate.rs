@@ -329,23 +329,35 @@ pub fn overlapping_pairs(tris: &[[[f64; 2]; 3]]) -> usize {
     // integer sum, the same for any thread count.
     (0..n)
         .into_par_iter()
-        .map_init(Vec::new, |near: &mut Vec<u32>, i| {
-            near.clear();
-            for &c in &cells[i] {
-                let m = &members[start[c as usize] as usize..start[c as usize + 1] as usize];
-                near.extend(m.iter().take_while(|&&j| (j as usize) < i));
-            }
-            near.sort_unstable();
-            near.dedup();
-            let b = &boxes[i];
-            near.iter()
-                .filter(|&&j| {
-                    let o = &boxes[j as usize];
-                    o[0][0] < b[1][0] && b[0][0] < o[1][0] && o[0][1] < b[1][1] && b[0][1] < o[1][1]
-                })
-                .filter(|&&j| triangles_overlap(&tris[i], &tris[j as usize]))
-                .count()
-        })
+        // A mark per triangle for each task: a few dozen tasks, not one per triangle.
+        .with_min_len((n / 64).max(256))
+        .map_init(
+            || vec![u32::MAX; n],
+            |seen: &mut Vec<u32>, i| {
+                // Earlier triangles sharing a cell with this one, each once (`seen[j] == i`
+                // once met): triangles along one line of cells share all of them.
+                let b = &boxes[i];
+                let mut count = 0;
+                for &c in &cells[i] {
+                    let m = &members[start[c as usize] as usize..start[c as usize + 1] as usize];
+                    for &j in m.iter().take_while(|&&j| (j as usize) < i) {
+                        if seen[j as usize] == i as u32 {
+                            continue;
+                        }
+                        seen[j as usize] = i as u32;
+                        let o = &boxes[j as usize];
+                        let boxes_meet = o[0][0] < b[1][0]
+                            && b[0][0] < o[1][0]
+                            && o[0][1] < b[1][1]
+                            && b[0][1] < o[1][1];
+                        if boxes_meet && triangles_overlap(&tris[i], &tris[j as usize]) {
+                            count += 1;
+                        }
+                    }
+                }
+                count
+            },
+        )
         .sum()
 }
 
