@@ -557,7 +557,7 @@ pub fn flatten_with(
                 .as_ref()
                 .is_some_and(|a| needs_split(a, areas[ci]) && !sliced(a));
             let slit_open = slit_cache
-                .get(&c.charts[ci].face_surface)
+                .get(&ch.face_surface)
                 .is_some_and(|s| s.is_some());
             if r.is_some() && (!stretched || slit_open) {
                 continue;
