@@ -248,8 +248,8 @@ pub fn triangles_overlap(a: &[[f64; 2]; 3], b: &[[f64; 2]; 3]) -> bool {
 }
 
 /// Counts pairs of UV triangles whose interiors overlap, over a whole atlas (within and
-/// across charts). Candidates come from a uniform grid over the triangles' bounding boxes,
-/// so the cost is about linear for a valid atlas.
+/// across charts). Candidates come from a uniform grid, each triangle listed under the cells
+/// it meets, so the cost is about linear for a valid atlas, long thin triangles included.
 pub fn overlapping_pairs(tris: &[[[f64; 2]; 3]]) -> usize {
     use rayon::prelude::*;
     let n = tris.len();
@@ -378,6 +378,17 @@ mod overlap_tests {
         assert_eq!(overlapping_pairs(&[a, b, c, d]), 3);
     }
 
+    /// Overlapping pairs by testing every pair.
+    fn brute_force(tris: &[[[f64; 2]; 3]]) -> usize {
+        (0..tris.len())
+            .map(|i| {
+                (0..i)
+                    .filter(|&j| triangles_overlap(&tris[i], &tris[j]))
+                    .count()
+            })
+            .sum()
+    }
+
     #[test]
     fn grid_count_equals_brute_force() {
         // Random triangles of mixed sizes (many share grid cells, some span many): every
@@ -390,12 +401,7 @@ mod overlap_tests {
                 [0, 1, 2].map(|_| [o[0] + size * r(), o[1] + size * r()])
             })
             .collect();
-        let mut brute = 0;
-        for i in 0..tris.len() {
-            for j in 0..i {
-                brute += usize::from(triangles_overlap(&tris[i], &tris[j]));
-            }
-        }
+        let brute = brute_force(&tris);
         assert!(brute > 50, "{brute}");
         assert_eq!(overlapping_pairs(&tris), brute);
     }
@@ -415,12 +421,7 @@ mod overlap_tests {
         tris.push([[0.0, 0.5], [1.6, 0.4], [0.0, 0.52]]);
         tris.push([[0.3, 0.0], [0.35, 1.0], [0.31, 0.0]]);
         tris.push([[0.7, 0.45], [0.72, 0.45], [0.71, 0.47]]);
-        let mut brute = 0;
-        for i in 0..tris.len() {
-            for j in 0..i {
-                brute += usize::from(triangles_overlap(&tris[i], &tris[j]));
-            }
-        }
+        let brute = brute_force(&tris);
         assert!(brute > 100, "{brute}");
         assert_eq!(overlapping_pairs(&tris), brute);
     }

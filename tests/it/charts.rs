@@ -319,11 +319,7 @@ fn a_flat_shaded_mesh_is_segmented_by_its_geometry_not_its_facets() {
         normals: None,
         ..flat.clone()
     };
-    let asset = |mesh| Asset {
-        path: "sphere.obj".into(),
-        mesh,
-        origin: unfold::mesh::Origin::Obj(Default::default()),
-    };
+    let asset = |mesh| asset_of("sphere.obj", mesh);
     let cfg = SegmentConfig::default();
     let (flat, bare) = (asset(flat), asset(bare));
     let (s, _, t) = clean_and_build(&flat);

@@ -49,6 +49,15 @@ pub fn all_corpus_meshes() -> Vec<PathBuf> {
     out
 }
 
+/// A mesh made in code as an asset read from an OBJ file at `path` (no file of its own).
+pub fn asset_of(path: impl Into<PathBuf>, mesh: mesh::Mesh) -> Asset {
+    Asset {
+        path: path.into(),
+        mesh,
+        origin: mesh::Origin::Obj(Default::default()),
+    }
+}
+
 pub fn load(path: &Path) -> Asset {
     mesh::load(path).unwrap_or_else(|e| panic!("loading {}: {e}", path.display()))
 }

@@ -329,11 +329,10 @@ fn flatten_ramp(turns: f64, tail: f64) -> Flattened {
         m.faces.push([a, c, b]);
         m.faces.push([b, c, d]);
     }
-    let asset = unfold::mesh::Asset {
-        path: "ramp.obj".into(),
-        mesh: unfold::mesh::Mesh::from_triangles(m.positions, m.faces, ""),
-        origin: unfold::mesh::Origin::Obj(Default::default()),
-    };
+    let asset = asset_of(
+        "ramp.obj",
+        unfold::mesh::Mesh::from_triangles(m.positions, m.faces, ""),
+    );
     let (s, _, t) = clean_and_build(&asset);
     let one = unfold::segment::Charts {
         face_chart: vec![0; s.faces.len()],
@@ -590,11 +589,10 @@ fn rings_around_holes_are_split_though_they_fill_their_squares() {
     // bounding squares, too much for sprawl_fill, but wrap around holes of two thirds of
     // their area that only smaller charts can use. Split, they pack denser; with
     // sprawl_pocket off they stay whole.
-    let asset = Asset {
-        path: "torus.obj".into(),
-        mesh: unfold::mesh::primitives::torus(1.0, 0.35, 48, 24),
-        origin: unfold::mesh::Origin::Obj(Default::default()),
-    };
+    let asset = asset_of(
+        "torus.obj",
+        unfold::mesh::primitives::torus(1.0, 0.35, 48, 24),
+    );
     let run = |pocket: f64| unwrap_with(&asset, |cfg| cfg.param.sprawl_pocket = pocket);
     let (whole, split) = (run(0.0), run(0.25));
     assert!(
@@ -661,11 +659,10 @@ fn a_strip_that_can_only_be_cut_lengthwise_is_not_sliced_into_slivers() {
     // in between): its charts are too long for the page, but every cut runs along them, so
     // halves come out as long as before. Cutting on would slice them into ever thinner strips,
     // doubling the chart count at every depth (192 charts); one cut shows it, then they stay.
-    let asset = Asset {
-        path: "pipe.obj".into(),
-        mesh: unfold::mesh::primitives::open_cylinder(0.5, 10.0, 2000, 1),
-        origin: unfold::mesh::Origin::Obj(Default::default()),
-    };
+    let asset = asset_of(
+        "pipe.obj",
+        unfold::mesh::primitives::open_cylinder(0.5, 10.0, 2000, 1),
+    );
     let s = unwrap_with(&asset, |_| {});
     let initial = s.charts.charts - s.added_charts;
     assert!(
@@ -706,11 +703,10 @@ fn cone(
             faces.push([at(k, i), at(k + 1, i + 1), at(k, i + 1)]);
         }
     }
-    let asset = unfold::mesh::Asset {
-        path: "cone.obj".into(),
-        mesh: unfold::mesh::Mesh::from_triangles(pos, faces, ""),
-        origin: unfold::mesh::Origin::Obj(Default::default()),
-    };
+    let asset = asset_of(
+        "cone.obj",
+        unfold::mesh::Mesh::from_triangles(pos, faces, ""),
+    );
     let (s, _, t) = clean_and_build(&asset);
     let one = unfold::segment::Charts {
         face_chart: vec![0; s.faces.len()],
@@ -800,11 +796,7 @@ fn a_small_chart_joins_its_neighbour_unless_a_seam_constraint_parts_them() {
     let walled = (2 * (n * (n - 1) + n / 2)) as usize;
     mesh.materials.push("other".into());
     mesh.face_material[walled] = 1;
-    let asset = unfold::mesh::Asset {
-        path: "patch.obj".into(),
-        mesh,
-        origin: unfold::mesh::Origin::Obj(Default::default()),
-    };
+    let asset = asset_of("patch.obj", mesh);
     let (s, _, t) = clean_and_build(&asset);
     let face_chart: Vec<u32> = s
         .face_source

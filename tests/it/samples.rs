@@ -3,18 +3,14 @@
 use std::path::Path;
 
 use crate::common::*;
-use unfold::mesh::{self, Asset, Origin, OutputMesh, primitives};
+use unfold::mesh::{self, OutputMesh, primitives};
 
 #[test]
 fn samples_match_their_generator() {
     let dir = temp_dir("samples");
     for s in primitives::samples(false) {
         let path = dir.join(s.file);
-        let asset = Asset {
-            path: path.clone(),
-            mesh: s.mesh,
-            origin: Origin::Obj(Default::default()),
-        };
+        let asset = asset_of(path.clone(), s.mesh);
         mesh::write(
             &path,
             &asset,
@@ -64,11 +60,7 @@ fn high_poly_sphere_is_about_100k_closed_faces() {
         "{}",
         m.faces.len()
     );
-    let asset = Asset {
-        path: "high.obj".into(),
-        mesh: m,
-        origin: Origin::Obj(Default::default()),
-    };
+    let asset = asset_of("high.obj", m);
     let (_, r, t) = clean_and_build(&asset);
     assert!(r.is_clean());
     assert_eq!((t.components.len(), t.components[0].genus), (1, 0));
