@@ -383,8 +383,12 @@ fn lbfgs<'p>(
             }
         }
         // Initial inverse Hessian: γ K⁻¹ (or γ I without the Laplacian), γ from the newest
-        // curvature pair (the secant condition sᵀ(K/γ)s = sᵀy); the first step is scaled to
-        // unit length.
+        // curvature pair (the secant condition sᵀ(K/γ)s = sᵀy); the first step is K⁻¹ times
+        // the gradient as it is. Both scale with the chart (the energy grows with its area,
+        // K does not), so a model in centimetres refines exactly as in metres. A first step
+        // of unit length did not: it was a length in model units, a step past the whole
+        // chart for a small model and a nudge for a large one, and spot scaled by 8 made
+        // 28 charts where spot made 29.
         let newest = hist.back();
         match precond {
             Some(p) => {
@@ -400,10 +404,6 @@ fn lbfgs<'p>(
                     q.iter_mut().for_each(|v| *v = [v[0] * gamma, v[1] * gamma]);
                 }
             }
-        }
-        if newest.is_none() {
-            let qn = dotv(&q, &q).sqrt().max(1e-300);
-            q.iter_mut().for_each(|v| *v = [v[0] / qn, v[1] / qn]);
         }
         for (i, (s_i, y_i, rho)) in hist.iter().enumerate() {
             let beta = rho * dotv(y_i, &q);

@@ -188,8 +188,9 @@ pub fn in_shard(name: &str, k: u32, n: u32) -> bool {
 /// seams. 18: charts wrapped around a hole are split (`sprawl_pocket`); 19: pockets half as
 /// deep as wide count. 20: the scale search starts from a padding-aware estimate. 21: faces
 /// wound against their neighbours are re-wound (`orient`). 22: refinement stops at negligible
-/// energy (flat charts' last digits).
-const OUTPUT_REVISION: u32 = 22;
+/// energy (flat charts' last digits). 23: refinement's first step scales with the chart (the
+/// atlas no longer depends on the model's units).
+const OUTPUT_REVISION: u32 = 23;
 
 /// The asset's content key: unfold's version, the run settings, the effective config, the
 /// input's bytes and those of the files a `.gltf` references. `None` if the input cannot be

@@ -4,9 +4,9 @@
 use std::path::Path;
 
 use crate::common::*;
-use unfold::mesh::Asset;
 use unfold::mesh::clean::{CleanConfig, CleanupReport, Surface, clean};
 use unfold::mesh::topology::Topology;
+use unfold::mesh::{self, Asset};
 use unfold::param::{self, Flattened};
 use unfold::segment::{self, SegmentConfig};
 
@@ -891,4 +891,28 @@ fn faces_wound_backwards_are_rewound_and_unwrap_as_the_consistent_mesh_does() {
     let kept: serde_json::Value = serde_json::from_slice(&std::fs::read(&rep).unwrap()).unwrap();
     assert_eq!(kept["cleanup"]["rewound_faces"], 0);
     assert!(kept["charts"]["charts"].as_u64() > r0["charts"]["charts"].as_u64());
+}
+
+#[test]
+fn the_same_model_in_other_units_unwraps_to_the_same_atlas() {
+    // spot in its own units and scaled by powers of two (exact in floating point, so every
+    // step of the pipeline sees the same numbers, scaled): the atlas must not depend on
+    // whether the model was exported in metres or centimetres. With the refinement's first
+    // step a fixed length in model units, spot scaled by 8 made 28 charts instead of 29.
+    let asset = mesh::load(&corpus("spot.obj")).expect("spot loads");
+    let cfg = unfold::config::Config::default();
+    let uv_at = |scale: f64| {
+        let mut a = asset.clone();
+        for p in &mut a.mesh.positions {
+            *p = p.map(|x| x * scale);
+        }
+        let done = unfold::pipeline::unwrap(&a, &cfg).expect("unwraps");
+        (done.summary.charts.charts, done.mesh.uv.expect("has UVs"))
+    };
+    let (charts, uv) = uv_at(1.0);
+    for scale in [1.0 / 256.0, 8.0, 4096.0] {
+        let (c, u) = uv_at(scale);
+        assert_eq!(c, charts, "charts at scale {scale}");
+        assert!(u == uv, "UVs differ at scale {scale}");
+    }
 }
