@@ -3,7 +3,8 @@
 //! Steps, each counted in the [`CleanupReport`]:
 //! 1. non-finite coordinates are an error, or (when configured) their faces are set aside;
 //! 2. vertices are welded by position within a tolerance relative to the bounding-box diagonal
-//!    (files split vertices at UV and normal seams; topology must not see those splits);
+//!    (files split vertices at UV and normal seams; topology must not see those splits), and
+//!    within a tenth of the shortest real edge at them, so small triangles keep their shape;
 //! 3. faces that collapse (a repeated welded vertex, or zero area) and faces that repeat another
 //!    face with the same winding are set aside, each with a *host* face whose chart it will
 //!    borrow UVs from; a face repeating another with the opposite winding (a double-sided
@@ -309,7 +310,8 @@ pub fn clean(mesh: &Mesh, cfg: &CleanConfig) -> Result<(Surface, CleanupReport),
     // 2. Weld.
     let diag = mesh.bounds().map_or(0.0, |(lo, hi)| norm(sub(hi, lo)));
     report.weld_distance = cfg.weld_tolerance.max(0.0) * diag;
-    let (input_point, point_pos) = weld(&mesh.positions, &finite, report.weld_distance);
+    let (input_point, point_pos) =
+        weld(&mesh.positions, &mesh.faces, &finite, report.weld_distance);
     let finite_inputs = finite.iter().filter(|&&f| f).count();
     // Non-finite vertices each keep a point of their own at the end of the point list.
     report.welded_vertices = finite_inputs - (point_pos.len() - report.non_finite_vertices);
@@ -538,14 +540,53 @@ fn pair_halfedges(faces: &[[u32; 3]], forced: &FastSet<u64>) -> (Vec<u32>, usize
     (twin, bad)
 }
 
+/// An edge shorter than this share of its face's longest edge is a needle's; the weld may
+/// collapse it (the face was degenerate in all but rounding).
+const NEEDLE_EDGE: f64 = 0.1;
+
 /// Welds positions within `distance` (exact duplicates when 0). Returns the point per input
 /// vertex (non-finite vertices get their own points) and the point positions. Sequential in
 /// vertex order, so the first vertex of a cluster is its representative, deterministically.
-fn weld(positions: &[[f64; 3]], finite: &[bool], distance: f64) -> (Vec<u32>, Vec<[f64; 3]>) {
+///
+/// Two vertices weld only when they are also closer than [`NEEDLE_EDGE`] times the shortest
+/// edge of real shape (not a needle's) at either of them: the weld joins copies of a point
+/// (split at UV and normal seams, or rounded apart), and collapses needles, but a small part
+/// of a large scene, whose triangles are smaller than the weld distance, keeps its shape (a
+/// 1 cm sphere beside a 1 km plane was welded into a non-manifold knot).
+fn weld(
+    positions: &[[f64; 3]],
+    faces: &[[u32; 3]],
+    finite: &[bool],
+    distance: f64,
+) -> (Vec<u32>, Vec<[f64; 3]>) {
     let mut point_of = vec![NONE; positions.len()];
     let mut points: Vec<[f64; 3]> = Vec::new();
     let mut non_finite_points = Vec::new();
     if distance > 0.0 {
+        // Each vertex's own weld distance, from the real edges around it.
+        let nv = positions.len();
+        let mut reach_of = vec![distance; nv];
+        for f in faces {
+            if f.iter().any(|&v| v as usize >= nv || !finite[v as usize]) {
+                continue;
+            }
+            let len = |e: usize| {
+                let (a, b) = (f[e] as usize, f[(e + 1) % 3] as usize);
+                dist2(positions[a], positions[b]).sqrt()
+            };
+            let lens = [len(0), len(1), len(2)];
+            let longest = lens.iter().copied().fold(0.0, f64::max);
+            for (e, &l) in lens.iter().enumerate() {
+                if l > NEEDLE_EDGE * longest {
+                    for v in [f[e], f[(e + 1) % 3]] {
+                        let r = &mut reach_of[v as usize];
+                        *r = r.min(NEEDLE_EDGE * l);
+                    }
+                }
+            }
+        }
+        // Per point, its representative's weld distance.
+        let mut point_reach: Vec<f64> = Vec::new();
         // Cells twice the distance wide: a point's neighbours within the distance lie in the
         // cells its box of half-width 1.01 × distance (the margin for rounding) overlaps,
         // two per axis nearly always, 8 lookups where cells of the distance took 27.
@@ -567,7 +608,8 @@ fn weld(positions: &[[f64; 3]], finite: &[bool], distance: f64) -> (Vec<u32>, Ve
                     for z in lo[2]..=hi[2] {
                         if let Some(cands) = grid.get(&[x, y, z]) {
                             for &q in cands {
-                                if dist2(points[q as usize], p) <= distance * distance
+                                let r = reach_of[i].min(point_reach[q as usize]);
+                                if dist2(points[q as usize], p) <= r * r
                                     && best.is_none_or(|b| q < b)
                                 {
                                     best = Some(q);
@@ -581,6 +623,7 @@ fn weld(positions: &[[f64; 3]], finite: &[bool], distance: f64) -> (Vec<u32>, Ve
                 Some(q) => q,
                 None => {
                     points.push(p);
+                    point_reach.push(reach_of[i]);
                     let q = (points.len() - 1) as u32;
                     grid.entry(k).or_default().push(q);
                     q
@@ -642,7 +685,7 @@ mod tests {
             }
         }
         let finite = vec![true; pos.len()];
-        let (point_of, points) = weld(&pos, &finite, d);
+        let (point_of, points) = weld(&pos, &[], &finite, d);
         let mut want_points: Vec<[f64; 3]> = Vec::new();
         for (i, &p) in pos.iter().enumerate() {
             let q = want_points.iter().position(|&q| dist2(q, p) <= d * d);
@@ -657,6 +700,48 @@ mod tests {
             points.len() > 60 && points.len() < pos.len(),
             "{}",
             points.len()
+        );
+    }
+
+    #[test]
+    fn a_small_part_of_a_large_scene_keeps_its_shape_and_its_seam_copies_still_weld() {
+        // A 1000-unit floor and a ball of radius 0.01 above it, written the way flat-shaded
+        // exports write meshes: every face on corners of its own, the copies of a point
+        // rounded apart by 1e-9. The ball's edges (about 8e-4) are shorter than the weld
+        // distance (1e-6 of the 1414-unit diagonal): welding by distance alone joined
+        // vertices across the ball into a non-manifold knot.
+        let floor = crate::mesh::primitives::patch(10, |u, v| [1000.0 * u, 1000.0 * v, 0.0]);
+        let ball = crate::mesh::primitives::cube_sphere(20, 0.0);
+        let mut positions = floor.positions.clone();
+        let mut faces = floor.faces.clone();
+        let mut jitter = crate::pack::tests::rng(0x9e37_79b9_7f4a_7c15);
+        for f in &ball.faces {
+            let base = positions.len() as u32;
+            for &v in f {
+                let p = ball.positions[v as usize];
+                positions.push(
+                    [0, 1, 2]
+                        .map(|k| [500.0, 500.0, 1.0][k] + 0.01 * p[k] + 1e-9 * (jitter() - 0.5)),
+                );
+            }
+            faces.push([base, base + 1, base + 2]);
+        }
+        let mesh = Mesh::from_triangles(positions, faces, "scene");
+        let (s, r) = clean(&mesh, &CleanConfig::default()).unwrap();
+        assert!(r.set_aside.is_empty(), "{:?}", r.set_aside.len());
+        assert_eq!(r.non_manifold_edges, 0);
+        assert_eq!(
+            r.welded_vertices,
+            3 * ball.faces.len() - ball.positions.len()
+        );
+        let t = Topology::build(&s.faces, s.positions.len()).unwrap();
+        assert_eq!(t.components.len(), 2);
+        assert_eq!(
+            t.components
+                .iter()
+                .filter(|c| c.is_closed() && c.genus == 0)
+                .count(),
+            1
         );
     }
 

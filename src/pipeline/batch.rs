@@ -189,8 +189,9 @@ pub fn in_shard(name: &str, k: u32, n: u32) -> bool {
 /// deep as wide count. 20: the scale search starts from a padding-aware estimate. 21: faces
 /// wound against their neighbours are re-wound (`orient`). 22: refinement stops at negligible
 /// energy (flat charts' last digits). 23: refinement's first step scales with the chart (the
-/// atlas no longer depends on the model's units).
-const OUTPUT_REVISION: u32 = 23;
+/// atlas no longer depends on the model's units). 24: welding never joins vertices closer than
+/// the weld distance but far apart for the triangles at them (small parts of large scenes).
+const OUTPUT_REVISION: u32 = 24;
 
 /// The asset's content key: unfold's version, the run settings, the effective config, the
 /// input's bytes and those of the files a `.gltf` references. `None` if the input cannot be
