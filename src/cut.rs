@@ -269,6 +269,103 @@ fn local_twin(topo: &Topology, faces: &[u32]) -> Vec<u32> {
         .collect()
 }
 
+/// Two faces of the chart made of `faces` on either side of one of its holes (a boundary loop
+/// besides the longest), along the chart's longest axis, when it has holes: the hole nearest
+/// the chart's middle. Cut open, a hole leaves a slit from it to the border, and a flat map
+/// lays the slit's two sides onto each other (on a flat or developable chart, exactly), a
+/// boundary that touches itself; split between these faces, the chart is parted across the
+/// hole, whose loop becomes border of both halves, and so do the holes in line with it (a row
+/// of holes in a perforated sheet).
+pub fn across_hole(surface: &Surface, topo: &Topology, faces: &[u32]) -> Option<(u32, u32)> {
+    let twin = local_twin(topo, faces);
+    let corner = |h: usize| surface.faces[faces[h / 3] as usize][h % 3];
+    let next = |h: usize| h - h % 3 + (h % 3 + 1) % 3;
+    // Boundary half-edges by their first vertex, then their loops.
+    let mut from: crate::hash::FastMap<u32, Vec<usize>> = crate::hash::FastMap::default();
+    for h in (0..twin.len()).filter(|&h| twin[h] == NONE) {
+        from.entry(corner(h)).or_default().push(h);
+    }
+    let mut used = vec![false; twin.len()];
+    let mut loops: Vec<(f64, Vec<usize>)> = Vec::new();
+    for h0 in (0..twin.len()).filter(|&h| twin[h] == NONE) {
+        if used[h0] {
+            continue;
+        }
+        let (mut h, mut len, mut hs) = (h0, 0.0, Vec::new());
+        loop {
+            used[h] = true;
+            hs.push(h);
+            let (a, b) = (corner(h), corner(next(h)));
+            len += dist2(surface.positions[a as usize], surface.positions[b as usize]).sqrt();
+            match from
+                .get(&b)
+                .and_then(|c| c.iter().copied().find(|&g| !used[g]))
+            {
+                Some(g) => h = g,
+                None => break,
+            }
+        }
+        loops.push((len, hs));
+    }
+    if loops.len() < 2 {
+        return None;
+    }
+    let outer = (0..loops.len()).max_by(|&a, &b| loops[a].0.total_cmp(&loops[b].0))?;
+    let centroid = |f: u32| {
+        let [a, b, c] = surface.faces[f as usize].map(|v| surface.positions[v as usize]);
+        [0, 1, 2].map(|k| (a[k] + b[k] + c[k]) / 3.0)
+    };
+    let n = faces.len() as f64;
+    let mid = faces.iter().fold([0.0; 3], |m, &f| {
+        let c = centroid(f);
+        [0, 1, 2].map(|k| m[k] + c[k] / n)
+    });
+    // The longest axis: the dominant eigenvector of the centroids' covariance (power steps).
+    let mut cov = [[0.0f64; 3]; 3];
+    for &f in faces {
+        let d = sub(centroid(f), mid);
+        for i in 0..3 {
+            for j in 0..3 {
+                cov[i][j] += d[i] * d[j];
+            }
+        }
+    }
+    let mut axis = [1.0, 0.7, 0.3];
+    for _ in 0..32 {
+        let w = [0, 1, 2].map(|i| (0..3).map(|j| cov[i][j] * axis[j]).sum::<f64>());
+        let l = norm(w);
+        if l <= 0.0 {
+            break;
+        }
+        axis = w.map(|x| x / l);
+    }
+    let along = |f: u32| {
+        let d = sub(centroid(f), mid);
+        d[0] * axis[0] + d[1] * axis[1] + d[2] * axis[2]
+    };
+    let hole = (0..loops.len()).filter(|&k| k != outer).min_by(|&a, &b| {
+        let at = |k: usize| {
+            let m = loops[k].1.len() as f64;
+            let c = loops[k].1.iter().fold([0.0; 3], |s, &h| {
+                let p = surface.positions[corner(h) as usize];
+                [0, 1, 2].map(|i| s[i] + p[i] / m)
+            });
+            dist2(c, mid)
+        };
+        at(a).total_cmp(&at(b))
+    })?;
+    let side: Vec<u32> = loops[hole].1.iter().map(|&h| faces[h / 3]).collect();
+    let lo = side
+        .iter()
+        .copied()
+        .min_by(|&a, &b| along(a).total_cmp(&along(b)))?;
+    let hi = side
+        .iter()
+        .copied()
+        .max_by(|&a, &b| along(a).total_cmp(&along(b)))?;
+    (lo != hi).then_some((lo, hi))
+}
+
 /// Where the chart made of `faces` pinches: of the surface vertices around which its faces
 /// form two or more fans (the chart touches itself there), the lowest, as two of its faces
 /// from different fans. A flat map is free to lay those fans over each other, and splitting

@@ -17,7 +17,7 @@ pub struct ChartCheck {
     /// Triangles with (near) zero UV area: below 1e-12 of the chart's UV area.
     pub degenerate: usize,
     /// Pairs of boundary edges that intersect or touch (other than neighbours at their
-    /// shared vertex).
+    /// shared vertex), and pairs of boundary vertices within rounding of each other.
     pub boundary_intersections: usize,
     /// The majority orientation is clockwise (mirrored chart).
     pub mirrored: bool,
@@ -59,8 +59,44 @@ pub fn check_chart(faces: &[[u32; 3]], uv: &[[f64; 2]], boundary: &[u32]) -> Cha
             out.flipped += 1;
         }
     }
-    out.boundary_intersections = boundary_self_intersections(uv, boundary);
+    out.boundary_intersections =
+        boundary_self_intersections(uv, boundary) + boundary_touches(uv, boundary);
     out
+}
+
+/// Boundary vertices closer than this share of the boundary's extent count as one point.
+const TOUCH: f64 = 1e-7;
+
+/// Pairs of boundary vertices of `loop_` that lie within [`TOUCH`] of each other: the boundary
+/// touches itself there, though rounding may have kept its edges a hair apart. A slit cut
+/// through a flat chart (to open a hole) is laid out with its two sides a rounding error
+/// apart, and written as `f32` they coincide: a hole again, not a disk.
+fn boundary_touches(uv: &[[f64; 2]], loop_: &[u32]) -> usize {
+    let mut pts: Vec<[f64; 2]> = loop_.iter().map(|&v| uv[v as usize]).collect();
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    for p in &pts {
+        for k in 0..2 {
+            lo[k] = lo[k].min(p[k]);
+            hi[k] = hi[k].max(p[k]);
+        }
+    }
+    let tol = TOUCH * (hi[0] - lo[0]).hypot(hi[1] - lo[1]);
+    if !tol.is_finite() || tol <= 0.0 {
+        return 0;
+    }
+    pts.sort_by(|a, b| a[0].total_cmp(&b[0]));
+    let mut count = 0;
+    for i in 0..pts.len() {
+        for q in &pts[i + 1..] {
+            if q[0] - pts[i][0] > tol {
+                break;
+            }
+            if (q[1] - pts[i][1]).abs() <= tol {
+                count += 1;
+            }
+        }
+    }
+    count
 }
 
 /// Counts intersecting pairs of edges of the closed polygon `loop_` (vertex ids into `uv`),
@@ -195,6 +231,30 @@ mod tests {
         assert!(ok.is_valid(), "{ok:?}");
         // Swap two corners: the loop 0-1-3-2 crosses itself.
         assert_eq!(boundary_self_intersections(&uv, &[0, 1, 3, 2]), 1);
+    }
+
+    #[test]
+    fn a_slit_whose_sides_a_rounding_error_apart_touches_itself() {
+        // A square with a slit up from the middle of its bottom edge, the slit's sides `gap`
+        // apart at the bottom: no two edges cross, but at 1e-12 the sides meet in f32.
+        let boundary_of = |gap: f64| {
+            vec![
+                [0.0, 0.0],
+                [0.5, 0.0],
+                [0.5 + gap / 2.0, 0.5],
+                [0.5 + gap, 0.0],
+                [1.0, 0.0],
+                [1.0, 1.0],
+                [0.0, 1.0],
+            ]
+        };
+        let ids: Vec<u32> = (0..7).collect();
+        let tight = boundary_of(1e-12);
+        assert_eq!(boundary_self_intersections(&tight, &ids), 0);
+        assert_eq!(boundary_touches(&tight, &ids), 1);
+        let open = boundary_of(1e-3);
+        assert_eq!(boundary_self_intersections(&open, &ids), 0);
+        assert_eq!(boundary_touches(&open, &ids), 0);
     }
 
     #[test]

@@ -8,8 +8,9 @@
 //! (`sprawl_pocket`) or is longer than a page would be
 //! wide (`max_chart_length`) is split in two along a short cut
 //! ([`crate::segment::split_chart`]) and its halves are flattened again, up to
-//! [`MAX_SPLIT_DEPTH`] times; a piece still invalid then gets the [`convex`] mean-value map,
-//! which is bijective by construction. Repair therefore adds at most a few charts per bad
+//! [`MAX_SPLIT_DEPTH`] times; a piece still invalid then is split across one of its holes
+//! while it has any (a flat chart's slits close up, see [`crate::cut::across_hole`]), and
+//! else gets the [`convex`] mean-value map, which is bijective by construction. Repair therefore adds at most a few charts per bad
 //! chart, never the slivers a triangle-by-triangle fallback makes. Once nothing needs
 //! splitting, charts too small to be worth an island of their own are merged into a
 //! neighbour where the union flattens as well as the two did apart ([`absorb`]).
@@ -568,7 +569,14 @@ pub fn flatten_with(
                 .map(|&f| depth[f as usize])
                 .max()
                 .unwrap_or(0);
-            let can_split = d < MAX_SPLIT_DEPTH && ch.face_surface.len() > 1;
+            // An invalid map of a chart with holes that is as deep as splits go is parted
+            // across a hole instead of falling back: each such split leaves both halves with
+            // fewer holes, so they end (a perforated sheet, whose slits close up flat).
+            let hole_seeds = (r.is_none() && d >= MAX_SPLIT_DEPTH)
+                .then(|| cut::across_hole(surface, topo, &ch.face_surface))
+                .flatten();
+            let can_split =
+                (d < MAX_SPLIT_DEPTH || hole_seeds.is_some()) && ch.face_surface.len() > 1;
             if can_split || r.is_none() {
                 for &f in &ch.face_surface {
                     repaired_initial[initial.face_chart[f as usize] as usize] = true;
@@ -580,7 +588,8 @@ pub fn flatten_with(
                 // edges (a cut elsewhere leaves them in one half, which stays invalid and is
                 // split again and again); any other chart along a short cut.
                 let seeds = r.is_none().then(|| {
-                    cut::pinch(surface, topo, &ch.face_surface)
+                    hole_seeds
+                        .or_else(|| cut::pinch(surface, topo, &ch.face_surface))
                         .or(crossings[ci])
                         .or_else(|| boundary_crossing_faces(surface, ch))
                 });

@@ -191,7 +191,9 @@ pub fn in_shard(name: &str, k: u32, n: u32) -> bool {
 /// energy (flat charts' last digits). 23: refinement's first step scales with the chart (the
 /// atlas no longer depends on the model's units). 24: welding never joins vertices closer than
 /// the weld distance but far apart for the triangles at them (small parts of large scenes).
-const OUTPUT_REVISION: u32 = 24;
+/// 25: a boundary touching itself within rounding is invalid; charts with holes past the
+/// split depth are split across a hole instead of falling back.
+const OUTPUT_REVISION: u32 = 25;
 
 /// The asset's content key: unfold's version, the run settings, the effective config, the
 /// input's bytes and those of the files a `.gltf` references. `None` if the input cannot be

@@ -183,6 +183,90 @@ fn read_obj_f64(path: &Path) -> Triangles {
     (xyz, uv)
 }
 
+/// The independent checker's verdict on `out` (unwrapped from `src`), as a lookup of its keys
+/// (top-level or one block down).
+fn checker(py: &Path, tool: &Path, src: &Path, out: &Path) -> impl Fn(&str) -> serde_json::Value {
+    let e = std::process::Command::new(py)
+        .args([tool.as_os_str(), src.as_os_str(), out.as_os_str()])
+        .args(["--resolution", "1024", "--padding", "2"])
+        .output()
+        .unwrap();
+    assert!(e.status.success(), "{}", String::from_utf8_lossy(&e.stderr));
+    let ev: serde_json::Value = serde_json::from_slice(&e.stdout).unwrap();
+    move |k: &str| -> serde_json::Value {
+        if !ev[k].is_null() {
+            return ev[k].clone();
+        }
+        ev.as_object()
+            .unwrap()
+            .values()
+            .find_map(|v| v.get(k).cloned())
+            .unwrap_or_else(|| panic!("{k} missing in {ev}"))
+    }
+}
+
+/// No flips, overlaps, padding violations, UVs outside the square, non-disk or mirrored charts.
+fn assert_checker_finds_nothing_wrong(find: &impl Fn(&str) -> serde_json::Value, name: &str) {
+    for k in [
+        "flipped_faces",
+        "overlapping_face_pairs",
+        "padding_violations",
+        "out_of_bounds_uvs",
+        "non_disk_charts",
+        "mirrored_charts",
+    ] {
+        assert_eq!(find(k), 0, "{name}: {k}");
+    }
+}
+
+#[test]
+fn charts_whose_slits_close_up_flat_are_split_until_every_chart_is_a_disk() {
+    // A cut that opens a hole leaves a slit to the border, and a flat map lays its two sides
+    // onto each other: written as f32 they coincide, and the chart has its hole back. A
+    // perforated sheet (225 square holes) made 28 charts, 6 of them with the mean-value
+    // fallback (per-chart stretch 87); DamagedHelmet had 10 charts with holes by the checker.
+    let py = eval_python();
+    let tool = meshes_dir().join("../tools/atlas_eval.py");
+    let dir = temp_dir("unwrap-slits");
+    let n = 60;
+    let mut text = String::new();
+    for j in 0..=n {
+        for i in 0..=n {
+            text += &format!("v {} {} 0\n", i as f64 / n as f64, j as f64 / n as f64);
+        }
+    }
+    for j in 0..n {
+        for i in 0..n {
+            if matches!(i % 4, 1 | 2) && matches!(j % 4, 1 | 2) {
+                continue;
+            }
+            let a = j * (n + 1) + i + 1;
+            let (b, c, d) = (a + 1, a + n + 1, a + n + 2);
+            text += &format!("f {a} {b} {d}\nf {a} {d} {c}\n");
+        }
+    }
+    let sheet = dir.join("sheet.obj");
+    std::fs::write(&sheet, text).unwrap();
+    let (_, out, r) = unwrap_with_report(&sheet, &dir);
+    assert_eq!(r["fallback_charts"], 0, "{}", r["charts"]);
+    let l2 = r["distortion"]["stretch_l2_per_chart"].as_f64().unwrap();
+    assert!(l2 < 1.0 + 1e-6, "a flat sheet stretched: {l2}");
+    assert_checker_finds_nothing_wrong(&checker(&py, &tool, &sheet, &out), "sheet");
+    let helmet = dir.join("helmet.obj");
+    let o = unfold(&[
+        "unwrap",
+        corpus("damaged-helmet/DamagedHelmet.gltf")
+            .to_str()
+            .unwrap(),
+        "-o",
+        helmet.to_str().unwrap(),
+    ]);
+    assert_success(&o);
+    // The output's own faces are the checker's original: it measures the output alone.
+    let find = checker(&py, &tool, &helmet, &helmet);
+    assert_eq!(find("non_disk_charts"), 0, "DamagedHelmet");
+}
+
 /// `unfold unwrap` end to end, judged by the independent checker: no flips, no overlaps, no
 /// padding violations, every UV in [0,1]², every chart a disk, no mirrored chart, UV area on
 /// every face with 3D area (a double-sided plane's back included); and the report's distortion
@@ -204,33 +288,8 @@ fn unwrap_outputs_pass_the_independent_checker() {
     ] {
         let src = corpus(name);
         let (_, out, r) = unwrap_with_report(&src, &dir);
-        let e = std::process::Command::new(&py)
-            .args([tool.as_os_str(), src.as_os_str(), out.as_os_str()])
-            .args(["--resolution", "1024", "--padding", "2"])
-            .output()
-            .unwrap();
-        assert!(e.status.success(), "{}", String::from_utf8_lossy(&e.stderr));
-        let ev: serde_json::Value = serde_json::from_slice(&e.stdout).unwrap();
-        let find = |k: &str| -> serde_json::Value {
-            if !ev[k].is_null() {
-                return ev[k].clone();
-            }
-            ev.as_object()
-                .unwrap()
-                .values()
-                .find_map(|v| v.get(k).cloned())
-                .unwrap_or_else(|| panic!("{name}: {k} missing in {ev}"))
-        };
-        for k in [
-            "flipped_faces",
-            "overlapping_face_pairs",
-            "padding_violations",
-            "out_of_bounds_uvs",
-            "non_disk_charts",
-            "mirrored_charts",
-        ] {
-            assert_eq!(find(k), 0, "{name}: {k}");
-        }
+        let find = checker(&py, &tool, &src, &out);
+        assert_checker_finds_nothing_wrong(&find, name);
         assert_eq!(
             find("degenerate_uv_faces"),
             find("degenerate_3d_faces"),
@@ -510,11 +569,14 @@ fn duplicate_faces_set_aside_on_other_charts_keep_the_atlas_valid() {
 /// A flat washer between radii `r0` and `r1` of `n` quads, as OBJ text: one chart, which
 /// cutting opens into a C.
 fn washer(n: u32, r0: f64, r1: f64) -> String {
+    // Dished (a band of a cone), so the cut that opens it opens in the flat map too: a flat
+    // washer's cut closes up and the ring would be split for that alone.
     let mut text = String::new();
     for i in 0..n {
         let a = i as f64 / n as f64 * std::f64::consts::TAU;
         for r in [r0, r1] {
-            text.push_str(&format!("v {} {} 0\n", r * a.cos(), r * a.sin()));
+            let z = r - r0;
+            text.push_str(&format!("v {} {} {z}\n", r * a.cos(), r * a.sin()));
         }
     }
     for i in 0..n {
@@ -560,7 +622,7 @@ fn assert_packs_denser(
 
 #[test]
 fn a_sprawling_ring_is_split_so_the_atlas_fills_better() {
-    // A thin washer, opened by a cut into a C whose bounding square it fills a seventh of.
+    // A thin dished washer, opened by a cut into a C that fills little of its bounding square.
     // Split, its pieces pack far more densely; without the rule it stays whole.
     let dir = temp_dir("sprawl");
     let path = dir.join("washer.obj");
@@ -792,8 +854,10 @@ fn a_small_chart_joins_its_neighbour_unless_a_seam_constraint_parts_them() {
         let t = u * 1.5;
         [t.cos(), t.sin(), v * 1.5]
     });
+    // The walled face has an edge on the far border (a face touching it at a corner only
+    // would leave the patch pinched there, which is split whatever absorption does).
     let corner = 0usize;
-    let walled = (2 * (n * (n - 1) + n / 2)) as usize;
+    let walled = (2 * (n * (n - 1) + n / 2) + 1) as usize;
     mesh.materials.push("other".into());
     mesh.face_material[walled] = 1;
     let asset = asset_of("patch.obj", mesh);
