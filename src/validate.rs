@@ -72,7 +72,7 @@ const TOUCH: f64 = 1e-7;
 /// through a flat chart (to open a hole) is laid out with its two sides a rounding error
 /// apart, and written as `f32` they coincide: a hole again, not a disk.
 fn boundary_touches(uv: &[[f64; 2]], loop_: &[u32]) -> usize {
-    let mut pts: Vec<[f64; 2]> = loop_.iter().map(|&v| uv[v as usize]).collect();
+    let pts: Vec<[f64; 2]> = loop_.iter().map(|&v| uv[v as usize]).collect();
     let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
     for p in &pts {
         for k in 0..2 {
@@ -84,17 +84,28 @@ fn boundary_touches(uv: &[[f64; 2]], loop_: &[u32]) -> usize {
     if !tol.is_finite() || tol <= 0.0 {
         return 0;
     }
-    pts.sort_by(|a, b| a[0].total_cmp(&b[0]));
+    // Cells of the tolerance: touching points share a cell or neighbouring ones.
+    let cell = |p: [f64; 2]| {
+        [
+            ((p[0] - lo[0]) / tol).floor() as i64,
+            ((p[1] - lo[1]) / tol).floor() as i64,
+        ]
+    };
+    let mut grid: crate::hash::FastMap<[i64; 2], Vec<usize>> = crate::hash::FastMap::default();
     let mut count = 0;
-    for i in 0..pts.len() {
-        for q in &pts[i + 1..] {
-            if q[0] - pts[i][0] > tol {
-                break;
-            }
-            if (q[1] - pts[i][1]).abs() <= tol {
-                count += 1;
+    for (i, &p) in pts.iter().enumerate() {
+        let [cx, cy] = cell(p);
+        for x in cx - 1..=cx + 1 {
+            for y in cy - 1..=cy + 1 {
+                for &j in grid.get(&[x, y]).into_iter().flatten() {
+                    let q = pts[j];
+                    if (q[0] - p[0]).abs() <= tol && (q[1] - p[1]).abs() <= tol {
+                        count += 1;
+                    }
+                }
             }
         }
+        grid.entry([cx, cy]).or_default().push(i);
     }
     count
 }

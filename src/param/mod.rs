@@ -10,8 +10,9 @@
 //! ([`crate::segment::split_chart`]) and its halves are flattened again, up to
 //! [`MAX_SPLIT_DEPTH`] times; a piece still invalid then is split across one of its holes
 //! while it has any (a flat chart's slits close up, see [`crate::cut::across_hole`]), and
-//! else gets the [`convex`] mean-value map, which is bijective by construction. Repair therefore adds at most a few charts per bad
-//! chart, never the slivers a triangle-by-triangle fallback makes. Once nothing needs
+//! else gets the [`convex`] mean-value map, which is bijective by construction. Repair
+//! therefore adds at most a few charts per bad chart (a flat chart with many holes: at most
+//! one per hole), never the slivers a triangle-by-triangle fallback makes. Once nothing needs
 //! splitting, charts too small to be worth an island of their own are merged into a
 //! neighbour where the union flattens as well as the two did apart ([`absorb`]).
 //!
