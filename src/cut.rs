@@ -276,54 +276,40 @@ fn local_twin(topo: &Topology, faces: &[u32]) -> Vec<u32> {
 /// boundary that touches itself; split between these faces, the chart is parted across the
 /// hole, whose loop becomes border of both halves, and so do the holes in line with it (a row
 /// of holes in a perforated sheet).
-pub fn across_hole(surface: &Surface, topo: &Topology, faces: &[u32]) -> Option<(u32, u32)> {
-    let twin = local_twin(topo, faces);
-    let corner = |h: usize| surface.faces[faces[h / 3] as usize][h % 3];
-    let next = |h: usize| h - h % 3 + (h % 3 + 1) % 3;
-    // Boundary half-edges by their first vertex, then their loops.
-    let mut from: crate::hash::FastMap<u32, Vec<usize>> = crate::hash::FastMap::default();
-    for h in (0..twin.len()).filter(|&h| twin[h] == NONE) {
-        from.entry(corner(h)).or_default().push(h);
-    }
-    let mut used = vec![false; twin.len()];
-    let mut loops: Vec<(f64, Vec<usize>)> = Vec::new();
-    for h0 in (0..twin.len()).filter(|&h| twin[h] == NONE) {
-        if used[h0] {
-            continue;
-        }
-        let (mut h, mut len, mut hs) = (h0, 0.0, Vec::new());
-        loop {
-            used[h] = true;
-            hs.push(h);
-            let (a, b) = (corner(h), corner(next(h)));
-            len += dist2(surface.positions[a as usize], surface.positions[b as usize]).sqrt();
-            match from
-                .get(&b)
-                .and_then(|c| c.iter().copied().find(|&g| !used[g]))
-            {
-                Some(g) => h = g,
-                None => break,
-            }
-        }
-        loops.push((len, hs));
-    }
+pub fn across_hole(
+    surface: &Surface,
+    topo: &Topology,
+    centroid: &[[f64; 3]],
+    faces: &[u32],
+) -> Option<(u32, u32)> {
+    let (offsets, halfedges) = topology::boundary_loops(&local_twin(topo, faces));
+    let corner = |h: u32| surface.faces[faces[(h / 3) as usize] as usize][(h % 3) as usize];
+    let loops: Vec<&[u32]> = offsets
+        .windows(2)
+        .map(|w| &halfedges[w[0] as usize..w[1] as usize])
+        .collect();
     if loops.len() < 2 {
         return None;
     }
-    let outer = (0..loops.len()).max_by(|&a, &b| loops[a].0.total_cmp(&loops[b].0))?;
-    let centroid = |f: u32| {
-        let [a, b, c] = surface.faces[f as usize].map(|v| surface.positions[v as usize]);
-        [0, 1, 2].map(|k| (a[k] + b[k] + c[k]) / 3.0)
+    let length = |hs: &[u32]| -> f64 {
+        hs.iter()
+            .map(|&h| {
+                let (a, b) = (corner(h), corner(topology::next(h)));
+                dist2(surface.positions[a as usize], surface.positions[b as usize]).sqrt()
+            })
+            .sum()
     };
+    let lengths: Vec<f64> = loops.iter().map(|hs| length(hs)).collect();
+    let outer = (0..loops.len()).max_by(|&a, &b| lengths[a].total_cmp(&lengths[b]))?;
     let n = faces.len() as f64;
     let mid = faces.iter().fold([0.0; 3], |m, &f| {
-        let c = centroid(f);
+        let c = centroid[f as usize];
         [0, 1, 2].map(|k| m[k] + c[k] / n)
     });
     // The longest axis: the dominant eigenvector of the centroids' covariance (power steps).
     let mut cov = [[0.0f64; 3]; 3];
     for &f in faces {
-        let d = sub(centroid(f), mid);
+        let d = sub(centroid[f as usize], mid);
         for i in 0..3 {
             for j in 0..3 {
                 cov[i][j] += d[i] * d[j];
@@ -340,21 +326,28 @@ pub fn across_hole(surface: &Surface, topo: &Topology, faces: &[u32]) -> Option<
         axis = w.map(|x| x / l);
     }
     let along = |f: u32| {
-        let d = sub(centroid(f), mid);
+        let d = sub(centroid[f as usize], mid);
         d[0] * axis[0] + d[1] * axis[1] + d[2] * axis[2]
     };
-    let hole = (0..loops.len()).filter(|&k| k != outer).min_by(|&a, &b| {
-        let at = |k: usize| {
-            let m = loops[k].1.len() as f64;
-            let c = loops[k].1.iter().fold([0.0; 3], |s, &h| {
+    // Each hole's distance from the chart's middle (its corners' mean), once.
+    let off_middle: Vec<f64> = loops
+        .iter()
+        .map(|hs| {
+            let m = hs.len() as f64;
+            let c = hs.iter().fold([0.0; 3], |s, &h| {
                 let p = surface.positions[corner(h) as usize];
                 [0, 1, 2].map(|i| s[i] + p[i] / m)
             });
             dist2(c, mid)
-        };
-        at(a).total_cmp(&at(b))
-    })?;
-    let side: Vec<u32> = loops[hole].1.iter().map(|&h| faces[h / 3]).collect();
+        })
+        .collect();
+    let hole = (0..loops.len())
+        .filter(|&k| k != outer)
+        .min_by(|&a, &b| off_middle[a].total_cmp(&off_middle[b]))?;
+    let side: Vec<u32> = loops[hole]
+        .iter()
+        .map(|&h| faces[(h / 3) as usize])
+        .collect();
     let lo = side
         .iter()
         .copied()

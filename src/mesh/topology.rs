@@ -242,6 +242,37 @@ pub fn twins(faces: &[[u32; 3]]) -> Result<Vec<u32>, TopologyError> {
     Ok(twin)
 }
 
+/// Boundary loops of the half-edges `twin` describes (boundary ones have no twin), as CSR:
+/// loop `k` is `halfedges[offsets[k]..offsets[k + 1]]`, each starting at its lowest
+/// half-edge, loops in the order of those. From a boundary half-edge a→b, the next is found by
+/// rotating around b, so a vertex where the boundary passes twice (two fans) keeps each pass
+/// in its own loop.
+pub fn boundary_loops(twin: &[u32]) -> (Vec<u32>, Vec<u32>) {
+    let mut on_loop = vec![false; twin.len()];
+    let mut offsets = vec![0u32];
+    let mut halfedges = Vec::new();
+    for start in 0..twin.len() as u32 {
+        if twin[start as usize] != NONE || on_loop[start as usize] {
+            continue;
+        }
+        let mut h = start;
+        loop {
+            on_loop[h as usize] = true;
+            halfedges.push(h);
+            let mut x = next(h);
+            while twin[x as usize] != NONE {
+                x = next(twin[x as usize]);
+            }
+            h = x;
+            if h == start {
+                break;
+            }
+        }
+        offsets.push(halfedges.len() as u32);
+    }
+    (offsets, halfedges)
+}
+
 impl Topology {
     /// Builds adjacency for `faces` over `vertex_count` vertices, rejecting non-manifold input.
     pub fn build(faces: &[[u32; 3]], vertex_count: usize) -> Result<Topology, TopologyError> {
@@ -307,31 +338,11 @@ impl Topology {
             *comp = comp_of_root[r];
         }
 
-        // Boundary loops: from a boundary half-edge a→b, rotate around b to the next one.
-        let mut on_loop = vec![false; twin.len()];
-        let mut loop_offsets = vec![0u32];
-        let mut loop_halfedges = Vec::new();
-        let mut loop_component = Vec::new();
-        for start in 0..twin.len() as u32 {
-            if twin[start as usize] != NONE || on_loop[start as usize] {
-                continue;
-            }
-            let mut h = start;
-            loop {
-                on_loop[h as usize] = true;
-                loop_halfedges.push(h);
-                let mut x = next(h);
-                while twin[x as usize] != NONE {
-                    x = next(twin[x as usize]);
-                }
-                h = x;
-                if h == start {
-                    break;
-                }
-            }
-            loop_offsets.push(loop_halfedges.len() as u32);
-            loop_component.push(face_component[(start / 3) as usize]);
-        }
+        let (loop_offsets, loop_halfedges) = boundary_loops(&twin);
+        let loop_component: Vec<u32> = loop_offsets[..loop_offsets.len() - 1]
+            .iter()
+            .map(|&o| face_component[(loop_halfedges[o as usize] / 3) as usize])
+            .collect();
 
         let mut components = vec![
             Component {

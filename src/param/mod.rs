@@ -574,7 +574,7 @@ pub fn flatten_with(
             // across a hole instead of falling back: each such split leaves both halves with
             // fewer holes, so they end (a perforated sheet, whose slits close up flat).
             let hole_seeds = (r.is_none() && d >= MAX_SPLIT_DEPTH)
-                .then(|| cut::across_hole(surface, topo, &ch.face_surface))
+                .then(|| cut::across_hole(surface, topo, &geom.centroid, &ch.face_surface))
                 .flatten();
             let can_split =
                 (d < MAX_SPLIT_DEPTH || hole_seeds.is_some()) && ch.face_surface.len() > 1;
