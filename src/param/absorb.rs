@@ -6,7 +6,8 @@
 //! as a chart like any other. Whether one can join a neighbour is a question for the
 //! flattening, not the normal cone: the union is cut, flattened and checked like any chart,
 //! and it is kept only when its map is valid, within every split limit, and bends angles and
-//! stretches areas no more than the two charts did apart.
+//! stretches areas no more than the two charts did apart. The same merges, with any valid
+//! union kept ([`Bound::Valid`]), bring a chart count over the user's `max_charts` down to it.
 
 use super::{Attempt, Method, ParamConfig, attempt};
 use crate::cut::{self, ChartMesh};
@@ -113,11 +114,24 @@ pub(super) struct Merged {
     pub mesh: ChartMesh,
     pub cuts: Vec<u32>,
     pub map: Attempt,
+    /// Angle plus stretch excess (σ1/σ2 − 1 and L2² − 1, area-weighted) the union has over
+    /// its two parts apart: what merging costs the atlas's distortion.
+    pub added: f64,
+}
+
+/// How strict a merge is.
+#[derive(Clone, Copy, PartialEq, Eq)]
+pub(super) enum Bound {
+    /// Only within the split limits and [`SLACK`]: absorbing a small chart for free.
+    Limits,
+    /// Any valid map: merging down to the user's `max_charts`, whatever it costs.
+    Valid,
 }
 
 /// The union of `p`'s two charts (their faces `members`, maps `results`, areas `areas`), cut
-/// and flattened, when its map is valid, `needs_split` does not hold for it, and its angle
-/// and stretch excess are within [`SLACK`] of the two charts' apart.
+/// and flattened, when its map is valid and, with [`Bound::Limits`], `needs_split` does not
+/// hold for it and its angle and stretch excess are within [`SLACK`] of the two charts'
+/// apart.
 #[allow(clippy::too_many_arguments)]
 pub(super) fn try_merge(
     surface: &Surface,
@@ -128,6 +142,7 @@ pub(super) fn try_merge(
     areas: &[f64],
     cfg: &ParamConfig,
     needs_split: &(dyn Fn(&Attempt, f64) -> bool + Sync),
+    bound: Bound,
 ) -> Option<Merged> {
     let mut faces = [members[p.small], members[p.host]].concat();
     faces.sort_unstable();
@@ -140,14 +155,20 @@ pub(super) fn try_merge(
             .map_or((f64::INFINITY, f64::INFINITY), |r| (r.stretch, r.conformal))
     });
     let area = areas[p.small] + areas[p.host];
-    let within = |pick: fn((f64, f64)) -> f64| {
+    let excess = |pick: fn((f64, f64)) -> f64| {
         let apart =
             (pick(parts[0]) - 1.0) * areas[p.small] + (pick(parts[1]) - 1.0) * areas[p.host];
-        (pick((map.stretch, map.conformal)) - 1.0) * area <= apart * (1.0 + SLACK) + 1e-9 * area
+        ((pick((map.stretch, map.conformal)) - 1.0) * area, apart)
     };
+    let (stretch, angles) = (excess(|d| d.0 * d.0), excess(|d| d.1));
+    let within = |(merged, apart): (f64, f64)| merged <= apart * (1.0 + SLACK) + 1e-9 * area;
     let keep = map.check.is_valid()
-        && !needs_split(&map, area)
-        && within(|d| d.0 * d.0)
-        && within(|d| d.1);
-    keep.then_some(Merged { mesh, cuts, map })
+        && (bound == Bound::Valid
+            || (!needs_split(&map, area) && within(stretch) && within(angles)));
+    keep.then(|| Merged {
+        mesh,
+        cuts,
+        map,
+        added: stretch.0 - stretch.1 + angles.0 - angles.1,
+    })
 }

@@ -14,7 +14,8 @@
 //! therefore adds at most a few charts per bad chart (a flat chart with many holes: at most
 //! one per hole), never the slivers a triangle-by-triangle fallback makes. Once nothing needs
 //! splitting, charts too small to be worth an island of their own are merged into a
-//! neighbour where the union flattens as well as the two did apart ([`absorb`]).
+//! neighbour where the union flattens as well as the two did apart ([`absorb`]), and over a
+//! `max_charts` cap, charts are merged down to it wherever the union's map is valid.
 //!
 //! Charts are independent and flattened in parallel (rayon); results are collected in chart
 //! order, so the output does not depend on the thread count.
@@ -235,7 +236,8 @@ pub struct Flattened {
     pub repaired_charts: usize,
     /// Charts that repair added.
     pub added_charts: usize,
-    /// Small charts merged into a neighbour (`absorb_share`).
+    /// Charts merged into a neighbour: small ones (`absorb_share`), and any over
+    /// `max_charts`.
     pub absorbed_charts: usize,
 }
 
@@ -413,15 +415,24 @@ pub fn flatten(
     cfg: &ParamConfig,
 ) -> Result<Flattened, ParamError> {
     let geom = segment::FaceGeom::new(mesh, surface, topo, seg_cfg);
-    flatten_with(&geom, surface, topo, charts, cfg)
+    flatten_with(&geom, surface, topo, charts, seg_cfg.max_charts, cfg)
 }
 
-/// [`flatten`] with the surface's [`segment::FaceGeom`] (for `seg_cfg`) already built.
+/// [`flatten`] with the surface's [`segment::FaceGeom`] (for `seg_cfg`) already built, and
+/// `seg_cfg.max_charts` as `max_charts`.
+///
+/// `max_charts` (0: none) is the user's cap on islands, which the segmentation honoured but
+/// the splits for the limits (`max_chart_stretch`, `sprawl_*`, ...) would exceed: once
+/// nothing needs splitting, charts over the cap are merged into neighbours, smallest first,
+/// wherever the union's map is valid, the merges that add the least distortion first, and
+/// no more splits for the limits follow. Merging cannot join separate components or cross
+/// a constraint edge, so a surface of more components than the cap ends above it.
 pub fn flatten_with(
     geom: &segment::FaceGeom,
     surface: &Surface,
     topo: &Topology,
     charts: &Charts,
+    max_charts: u32,
     cfg: &ParamConfig,
 ) -> Result<Flattened, ParamError> {
     let off_at_zero = |x: f64| if x > 0.0 { x } else { f64::INFINITY };
@@ -443,6 +454,9 @@ pub fn flatten_with(
         crate::hash::FastMap::default();
     let mut cut_cache = cut::CutCache::default();
     let mut absorb_tried = absorb::Tried::default();
+    // Merges down to `max_charts` refused (the union's map invalid), and whether they began.
+    let mut cap_tried = absorb::Tried::default();
+    let mut capping = false;
     let mut absorbed = 0;
     let total_area: f64 = geom.area.iter().sum();
     // A chart too long for the page (see `max_chart_length`) is split like a sprawling one:
@@ -561,7 +575,7 @@ pub fn flatten_with(
             let slit_open = slit_cache
                 .get(&ch.face_surface)
                 .is_some_and(|s| s.is_some());
-            if r.is_some() && (!stretched || slit_open) {
+            if r.is_some() && (!stretched || slit_open || capping) {
                 continue;
             }
             let d = ch
@@ -618,7 +632,25 @@ pub fn flatten_with(
         if split_any {
             continue;
         }
-        if cfg.absorb_share > 0.0 {
+        // Merges: small charts absorbed where that costs nothing, then, over `max_charts`,
+        // any valid union, the cheapest first, until the cap is met.
+        let over = match max_charts {
+            0 => 0,
+            m => c.charts.len().saturating_sub(m as usize),
+        };
+        let phases = [
+            (cfg.absorb_share > 0.0)
+                .then_some((absorb::Bound::Limits, cfg.absorb_share * total_area)),
+            (over > 0).then_some((absorb::Bound::Valid, f64::INFINITY)),
+        ];
+        let mut merged = false;
+        for (bound, max_area) in phases.into_iter().flatten() {
+            // Merging down to the cap ends the splits for the limits, which would undo it.
+            capping |= bound == absorb::Bound::Valid;
+            let tried = match bound {
+                absorb::Bound::Limits => &mut absorb_tried,
+                absorb::Bound::Valid => &mut cap_tried,
+            };
             let members: Vec<&[u32]> = c.charts.iter().map(|ch| &ch.face_surface[..]).collect();
             let proposals = absorb::proposals(
                 geom,
@@ -626,8 +658,8 @@ pub fn flatten_with(
                 &labels.face_chart,
                 &members,
                 &areas,
-                cfg.absorb_share * total_area,
-                &absorb_tried,
+                max_area,
+                tried,
             );
             let trials: Vec<Option<absorb::Merged>> = largest_first(
                 proposals.clone(),
@@ -642,37 +674,52 @@ pub fn flatten_with(
                         &areas,
                         cfg,
                         &needs_split,
+                        bound,
                     )
                 },
             );
-            let mut merged = false;
-            for (p, t) in proposals.iter().zip(trials) {
+            let mut held = Vec::new();
+            for (p, t) in proposals.into_iter().zip(trials) {
                 match t {
-                    Some(absorb::Merged { mesh, cuts, map }) => {
-                        let host_label = labels.face_chart[members[p.host][0] as usize];
-                        let d = members[p.small]
-                            .iter()
-                            .chain(members[p.host])
-                            .map(|&f| depth[f as usize])
-                            .max()
-                            .unwrap_or(0);
-                        for &f in members[p.small].iter().chain(members[p.host]) {
-                            labels.face_chart[f as usize] = host_label;
-                            depth[f as usize] = d;
-                        }
-                        cache.insert(mesh.face_surface.clone(), Some(map));
-                        cut_cache.insert(mesh.face_surface.clone(), (mesh, cuts));
-                        merged = true;
-                        absorbed += 1;
-                    }
-                    None => {
-                        absorb_tried.insert(members[p.small], members[p.host]);
-                    }
+                    Some(m) => held.push((p, m)),
+                    None => tried.insert(members[p.small], members[p.host]),
                 }
             }
-            if merged {
-                continue;
+            if bound == absorb::Bound::Valid {
+                // The cheaper half per round: the rest are proposed again beside the new
+                // unions, where a cheaper merge may have appeared.
+                held.sort_by(|a, b| a.1.added.total_cmp(&b.1.added));
+                held.truncate(over.min(held.len().div_ceil(2)));
             }
+            for (
+                p,
+                absorb::Merged {
+                    mesh, cuts, map, ..
+                },
+            ) in held
+            {
+                let host_label = labels.face_chart[members[p.host][0] as usize];
+                let d = members[p.small]
+                    .iter()
+                    .chain(members[p.host])
+                    .map(|&f| depth[f as usize])
+                    .max()
+                    .unwrap_or(0);
+                for &f in members[p.small].iter().chain(members[p.host]) {
+                    labels.face_chart[f as usize] = host_label;
+                    depth[f as usize] = d;
+                }
+                cache.insert(mesh.face_surface.clone(), Some(map));
+                cut_cache.insert(mesh.face_surface.clone(), (mesh, cuts));
+                merged = true;
+                absorbed += 1;
+            }
+            if merged {
+                break;
+            }
+        }
+        if merged {
+            continue;
         }
         // No more splits: the remaining bad charts take the convex fallback.
         let mut uv = Vec::with_capacity(c.charts.len());

@@ -65,7 +65,8 @@ pub struct UnwrapSummary {
     pub repaired_charts: usize,
     /// Charts repair added.
     pub added_charts: usize,
-    /// Small charts merged into a neighbour once repair was done.
+    /// Charts merged into a neighbour once repair was done: small ones (`absorb_share`),
+    /// and any over `[segment] max_charts`.
     pub absorbed_charts: usize,
     /// Charts flattened by the mean-value fallback instead of LSCM.
     pub fallback_charts: usize,
@@ -95,8 +96,16 @@ fn warnings(
     c: &crate::mesh::clean::CleanupReport,
     fallback_charts: usize,
     flat_shaded: bool,
+    (charts, max_charts): (usize, u32),
 ) -> Vec<String> {
     let mut w = Vec::new();
+    if max_charts > 0 && charts > max_charts as usize {
+        w.push(format!(
+            "{charts} charts over [segment] max_charts = {max_charts}: charts merge only \
+             within one connected surface, never across a hard edge or material border, and \
+             only where the union's map is valid"
+        ));
+    }
     if flat_shaded {
         w.push(
             "flat-shaded input (normals split across most edges): split normals are not seams"
@@ -227,7 +236,14 @@ pub fn unwrap_observed(
     let charts = segment::segment_with(&geom, &topo.twin, &cfg.segment);
     stage_done(Stage::Segment);
     let t2 = Instant::now();
-    let flat = param::flatten_with(&geom, &surface, &topo, &charts, &cfg.param)?;
+    let flat = param::flatten_with(
+        &geom,
+        &surface,
+        &topo,
+        &charts,
+        cfg.segment.max_charts,
+        &cfg.param,
+    )?;
     stage_done(Stage::Flatten);
     let t3 = Instant::now();
     let shapes: Vec<pack::ChartShape> = flat
@@ -335,7 +351,12 @@ pub fn unwrap_observed(
             padding: cfg.pack.padding,
             texels_per_unit: atlas.texels_per_unit,
             milliseconds: [ms(t0, t1), ms(t1, t2), ms(t2, t3), ms(t3, t4)],
-            warnings: warnings(&cleanup, fallback_charts, geom.flat_shaded),
+            warnings: warnings(
+                &cleanup,
+                fallback_charts,
+                geom.flat_shaded,
+                (flat.cut.charts.len(), cfg.segment.max_charts),
+            ),
         },
     })
 }

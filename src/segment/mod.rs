@@ -62,7 +62,8 @@ pub struct SegmentConfig {
     pub material_seams: bool,
     /// Keep the input's existing UV seams (UV set 0) as chart borders.
     pub keep_uv_seams: bool,
-    /// At most this many charts (0: no limit). Wins over `max_stretch` when both bind.
+    /// At most this many charts (0: no limit). Wins over `max_stretch` when both bind, and
+    /// caps the flattened atlas too (see [`crate::param::flatten_with`]).
     pub max_charts: u32,
     /// Split charts whose estimated Sander L2 stretch exceeds this (0: no limit). The estimate
     /// is the chart's projection onto its mean plane, an upper bound for a good flattening.

@@ -980,3 +980,38 @@ fn the_same_model_in_other_units_unwraps_to_the_same_atlas() {
         assert!(u == uv, "UVs differ at scale {scale}");
     }
 }
+
+#[test]
+fn max_charts_caps_the_unwrapped_atlas_not_just_the_segmentation() {
+    // Splits for the stretch, sprawl and length limits came after the segmentation's cap:
+    // rocker-arm asked for 27 charts got 44. Over the cap, charts merge into neighbours where
+    // the union's map is valid, the cheapest merges first (rocker-arm: per-chart stretch
+    // 1.0014 at 27 charts, where merging the first valid unions ran it to 1.06).
+    let rocker = load(&corpus("rocker-arm.obj"));
+    let free = unwrap_with(&rocker, |_| {}).charts.charts;
+    for cap in [27u32, 40] {
+        assert!((cap as usize) < free, "cap {cap} must bind (free: {free})");
+        let s = unwrap_with(&rocker, |c| c.segment.max_charts = cap);
+        assert!(
+            s.charts.charts <= cap as usize,
+            "{} charts",
+            s.charts.charts
+        );
+        assert_eq!(s.charts.disk_charts, s.charts.charts);
+        assert_eq!(s.distortion.flipped_faces, 0);
+        assert_eq!(s.overlapping_pairs, 0);
+        assert_eq!(s.fallback_charts, 0);
+        let l2 = s.distortion.stretch_l2_per_chart.unwrap_or(f64::INFINITY);
+        assert!(l2 < 1.005, "cap {cap}: per-chart stretch {l2}");
+        assert!(s.warnings.is_empty(), "{:?}", s.warnings);
+    }
+    // Separate components never merge: a cap below their count is reported, not met.
+    let suzanne = load(&corpus("suzanne.obj"));
+    let s = unwrap_with(&suzanne, |c| c.segment.max_charts = 1);
+    assert!(s.charts.charts > 1);
+    assert!(
+        s.warnings.iter().any(|w| w.contains("max_charts = 1")),
+        "{:?}",
+        s.warnings
+    );
+}
