@@ -16,7 +16,7 @@ use std::collections::BinaryHeap;
 
 use rayon::prelude::*;
 
-use crate::geom::{MinDist, dist2, norm, sub};
+use crate::geom::{MinDist, dist2, dot, norm, sub};
 use crate::mesh::clean::Surface;
 use crate::mesh::topology::{self, NONE, Topology, TopologyError, fan_classes};
 use crate::segment::Charts;
@@ -325,10 +325,7 @@ pub fn across_hole(
         }
         axis = w.map(|x| x / l);
     }
-    let along = |f: u32| {
-        let d = sub(centroid[f as usize], mid);
-        d[0] * axis[0] + d[1] * axis[1] + d[2] * axis[2]
-    };
+    let along = |f: u32| dot(sub(centroid[f as usize], mid), axis);
     // Each hole's distance from the chart's middle (its corners' mean), once.
     let off_middle: Vec<f64> = loops
         .iter()

@@ -56,6 +56,19 @@ pub fn add_scaled(acc: &mut [f64; 3], v: [f64; 3], s: f64) {
     }
 }
 
+/// The box around 2D `points`: the least and the greatest coordinate per axis (NaN
+/// coordinates are passed over; no points give ∞ and −∞).
+pub fn bounds2(points: impl IntoIterator<Item = [f64; 2]>) -> ([f64; 2], [f64; 2]) {
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    for p in points {
+        for k in 0..2 {
+            lo[k] = lo[k].min(p[k]);
+            hi[k] = hi[k].max(p[k]);
+        }
+    }
+    (lo, hi)
+}
+
 /// Min-heap entry for Dijkstra: smallest distance first, ties to the smallest id.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MinDist(pub f64, pub u32);

@@ -127,13 +127,7 @@ pub fn checker_render(
     };
     let vp: Vec<[f64; 3]> = positions.iter().map(|&p| view(p)).collect();
     let used = faces.iter().flatten().map(|&v| vp[v as usize]);
-    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-    for p in used {
-        for k in 0..2 {
-            lo[k] = lo[k].min(p[k]);
-            hi[k] = hi[k].max(p[k]);
-        }
-    }
+    let (lo, hi) = crate::geom::bounds2(used.map(|p| [p[0], p[1]]));
     let mut img = RgbImage::from_pixel(size, size, Rgb([24, 24, 28]));
     let extent = (hi[0] - lo[0]).max(hi[1] - lo[1]);
     if !(extent.is_finite() && extent > 0.0) {

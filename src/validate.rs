@@ -73,13 +73,7 @@ const TOUCH: f64 = 1e-7;
 /// apart, and written as `f32` they coincide: a hole again, not a disk.
 fn boundary_touches(uv: &[[f64; 2]], loop_: &[u32]) -> usize {
     let pts: Vec<[f64; 2]> = loop_.iter().map(|&v| uv[v as usize]).collect();
-    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-    for p in &pts {
-        for k in 0..2 {
-            lo[k] = lo[k].min(p[k]);
-            hi[k] = hi[k].max(p[k]);
-        }
-    }
+    let (lo, hi) = crate::geom::bounds2(pts.iter().copied());
     let tol = TOUCH * (hi[0] - lo[0]).hypot(hi[1] - lo[1]);
     if !tol.is_finite() || tol <= 0.0 {
         return 0;
@@ -144,14 +138,10 @@ fn boundary_conflicts(
         return;
     }
     let seg = |i: usize| (uv[loop_[i] as usize], uv[loop_[(i + 1) % n] as usize]);
-    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    let (lo, hi) = crate::geom::bounds2((0..n).map(|i| seg(i).0));
     let mut total_len = 0.0;
     for i in 0..n {
         let (a, b) = seg(i);
-        for k in 0..2 {
-            lo[k] = lo[k].min(a[k]);
-            hi[k] = hi[k].max(a[k]);
-        }
         total_len += ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt();
     }
     let cell = (total_len / n as f64).max((hi[0] - lo[0]).max(hi[1] - lo[1]) / 1024.0);
@@ -330,14 +320,8 @@ pub fn overlapping_pairs(tris: &[[[f64; 2]; 3]]) -> usize {
     let boxes: Vec<[[f64; 2]; 2]> = tris
         .iter()
         .map(|t| {
-            let mut b = [[f64::INFINITY; 2], [f64::NEG_INFINITY; 2]];
-            for p in t {
-                for k in 0..2 {
-                    b[0][k] = b[0][k].min(p[k]);
-                    b[1][k] = b[1][k].max(p[k]);
-                }
-            }
-            b
+            let (lo, hi) = crate::geom::bounds2(t.iter().copied());
+            [lo, hi]
         })
         .collect();
     let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);

@@ -993,14 +993,7 @@ fn rotate(p: [f64; 2], ang: f64) -> [f64; 2] {
 }
 
 fn extent(points: &[[f64; 2]], ang: f64) -> (f64, f64) {
-    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-    for &p in points {
-        let q = rotate(p, ang);
-        for k in 0..2 {
-            lo[k] = lo[k].min(q[k]);
-            hi[k] = hi[k].max(q[k]);
-        }
-    }
+    let (lo, hi) = crate::geom::bounds2(points.iter().map(|&p| rotate(p, ang)));
     (hi[0] - lo[0], hi[1] - lo[1])
 }
 
