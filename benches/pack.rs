@@ -54,6 +54,7 @@ fn pack_1000_charts_2048(b: divan::Bencher) {
             uv,
             faces,
             boundary,
+            density: 1.0,
         })
         .collect();
     let cfg = PackConfig {

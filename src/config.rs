@@ -167,6 +167,17 @@ impl Config {
                 "must be a positive number of texels per model unit",
             ));
         }
+        if let Some((name, _)) = self
+            .pack
+            .material_density
+            .iter()
+            .find(|(_, d)| !(d.is_finite() && **d > 0.0))
+        {
+            return Err(invalid(
+                &format!("pack.material_density.{name}"),
+                "must be a positive multiple of the atlas's texel density",
+            ));
+        }
         if self.pack.max_atlases == 0 {
             return Err(invalid("pack.max_atlases", "must be at least 1"));
         }
@@ -423,6 +434,20 @@ mod tests {
         // 0 is "off" for both limits.
         let ok = "[param]\nmax_chart_stretch = 0.0\nmax_chart_conformal = 0.0\n";
         assert!(Config::parse(Path::new("c.toml"), ok).is_ok());
+    }
+
+    #[test]
+    fn material_densities_parse_by_name_and_must_be_positive() {
+        let ok = "[pack.material_density]\nVisor = 2.0\n\"Car Paint\" = 0.5\n";
+        let cfg = Config::parse(Path::new("c.toml"), ok).unwrap();
+        assert_eq!(cfg.pack.material_density.get("Visor"), Some(&2.0));
+        assert_eq!(cfg.pack.material_density.get("Car Paint"), Some(&0.5));
+        for bad in ["0.0", "-1.0", "nan", "inf"] {
+            let e = err(&format!("[pack.material_density]\nVisor = {bad}\n"));
+            assert!(e.contains("pack.material_density.Visor"), "{bad}: {e}");
+        }
+        let e = err("[pack]\nmaterial_density = { Visor = \"big\" }\n");
+        assert!(e.contains("c.toml:2:"), "{e}");
     }
 
     #[test]

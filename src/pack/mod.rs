@@ -6,11 +6,15 @@
 //! orientations (quarter turns of its minimum-area rectangle by default); the page stores each
 //! placed footprint grown by the padding, so two charts are always at least `padding` empty
 //! texels apart. All charts share one scale (flattening already gave every chart its 3D area,
-//! so texel density is uniform); by default it is the largest at which everything fits one
-//! page, found by bisection, or a fixed `texels_per_unit` that fills as many pages as needed.
+//! so texel density is uniform), times the chart's own multiplier where the config weights
+//! materials ([`PackConfig::material_density`]); by default it is the largest at which
+//! everything fits one page, found by bisection, or a fixed `texels_per_unit` that fills as
+//! many pages as needed.
 
 mod place;
 pub(crate) mod raster;
+
+use std::collections::BTreeMap;
 
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -35,7 +39,7 @@ pub enum Rotate {
 }
 
 /// `[pack]` settings.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PackConfig {
     /// Atlas side in texels (the atlas is square).
@@ -56,6 +60,13 @@ pub struct PackConfig {
     /// Packings tried above the largest scale the search found, each placing the chart the
     /// last one failed on earlier in the order.
     pub attempts: u32,
+    /// Texel density multipliers by material name: a chart of a material listed here gets
+    /// that many times the atlas's texels per unit of length (a face, a logo or a hero prop's
+    /// visible side sharper than the rest, the underside coarser). Charts never cross
+    /// material borders unless `[segment] material_seams` is off; one that does takes the
+    /// largest multiplier among its materials.
+    #[serde(skip_serializing_if = "BTreeMap::is_empty")]
+    pub material_density: BTreeMap<String, f64>,
 }
 
 impl Default for PackConfig {
@@ -68,6 +79,7 @@ impl Default for PackConfig {
             max_atlases: 1,
             block_align: false,
             attempts: 16,
+            material_density: BTreeMap::new(),
         }
     }
 }
@@ -119,6 +131,14 @@ pub enum PackError {
     /// A resolution of zero.
     #[error("resolution must be at least 1")]
     ZeroResolution,
+    /// A chart's density multiplier is not a positive number.
+    #[error("chart {chart} has texel density multiplier {density}; it must be positive")]
+    BadDensity {
+        /// The chart.
+        chart: usize,
+        /// Its multiplier.
+        density: f64,
+    },
 }
 
 /// One flattened chart: UVs at 3D scale and its triangles.
@@ -131,6 +151,9 @@ pub struct ChartShape<'a> {
     /// The boundary loop over `uv` (a valid chart's is a simple polygon, which is all the
     /// packer rasterises).
     pub boundary: &'a [u32],
+    /// The chart's texel density as a multiple of the atlas's (1 for uniform density; see
+    /// [`PackConfig::material_density`]).
+    pub density: f64,
 }
 
 /// Where each chart went.
@@ -140,7 +163,7 @@ pub struct Atlas {
     pub uv: Vec<Vec<[f64; 2]>>,
     /// Pages used (1 unless a fixed density overflows one).
     pub pages: u32,
-    /// Texels per model unit.
+    /// Texels per model unit (of a chart at density multiplier 1).
     pub texels_per_unit: f64,
     /// Per chart: its page, footprint rectangle and turn.
     pub placements: Vec<Placement>,
@@ -248,6 +271,7 @@ fn texel_position(p: [f64; 2], angle: f64, lo: [f64; 2], scale: f64) -> [f64; 2]
 }
 
 fn orient(shape: &ChartShape, angle: f64, scale: f64, cfg: &PackConfig) -> Oriented {
+    let scale = scale * shape.density;
     let lo = shape.uv.iter().fold([f64::INFINITY; 2], |m, &p| {
         let q = rotate(p, angle);
         [m[0].min(q[0]), m[1].min(q[1])]
@@ -291,7 +315,7 @@ fn angles(shape: &ChartShape, rotate: Rotate) -> Vec<f64> {
     }
 }
 
-/// Twice the chart's area in its own units.
+/// Twice the chart's area in its own units, at its density: the texels it takes at scale 1.
 fn area(shape: &ChartShape) -> f64 {
     shape
         .faces
@@ -300,7 +324,9 @@ fn area(shape: &ChartShape) -> f64 {
             let [a, b, c] = f.map(|v| shape.uv[v as usize]);
             ((b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0])).abs()
         })
-        .sum()
+        .sum::<f64>()
+        * shape.density
+        * shape.density
 }
 
 /// A chart placed: its orientation and origin on a page.
@@ -590,6 +616,16 @@ pub fn pack(charts: &[ChartShape], cfg: &PackConfig) -> Result<Atlas, PackError>
     if cfg.resolution == 0 {
         return Err(PackError::ZeroResolution);
     }
+    if let Some((chart, s)) = charts
+        .iter()
+        .enumerate()
+        .find(|(_, s)| !(s.density.is_finite() && s.density > 0.0))
+    {
+        return Err(PackError::BadDensity {
+            chart,
+            density: s.density,
+        });
+    }
     let n = cfg.resolution;
     let turns: Vec<Vec<f64>> = charts.iter().map(|s| angles(s, cfg.rotate)).collect();
     let areas: Vec<f64> = charts.iter().map(area).collect();
@@ -784,6 +820,7 @@ fn padded_scale(charts: &[ChartShape], total: f64, cfg: &PackConfig) -> f64 {
                     (a[0] - b[0]).hypot(a[1] - b[1])
                 })
                 .sum::<f64>()
+                * c.density
         })
         .sum();
     let page = (cfg.resolution as f64).powi(2);
@@ -1034,6 +1071,7 @@ pub(crate) mod tests {
                 uv,
                 faces,
                 boundary,
+                density: 1.0,
             })
             .collect()
     }
@@ -1129,7 +1167,7 @@ pub(crate) mod tests {
             };
             let tried = PackConfig {
                 attempts: 12,
-                ..base
+                ..base.clone()
             };
             let a = pack(&shapes(&owned), &base).unwrap();
             let b = pack(&shapes(&owned), &tried).unwrap();
@@ -1269,6 +1307,36 @@ pub(crate) mod tests {
     }
 
     #[test]
+    fn a_denser_chart_takes_more_texels_per_unit_and_keeps_padding() {
+        // Six equal squares, one at three times the density: its footprint is three times as
+        // wide as the others' (to the texel), and the guarantees hold.
+        let owned: Vec<Owned> = (0..6).map(|_| rect(1.0, 1.0)).collect();
+        let mut charts = shapes(&owned);
+        charts[4].density = 3.0;
+        let cfg = PackConfig {
+            resolution: 256,
+            ..PackConfig::default()
+        };
+        let atlas = pack(&charts, &cfg).unwrap();
+        check(&owned, &atlas, &cfg);
+        let side = |c: usize| {
+            let u = &atlas.uv[c];
+            let (lo, hi) = crate::geom::bounds2(u.iter().copied());
+            ((hi[0] - lo[0]).max(hi[1] - lo[1])) * cfg.resolution as f64
+        };
+        let expect = atlas.texels_per_unit;
+        for c in [0, 1, 2, 3, 5] {
+            assert!((side(c) - expect).abs() < 1e-6, "chart {c}: {}", side(c));
+        }
+        assert!((side(4) - 3.0 * expect).abs() < 1e-6, "dense: {}", side(4));
+        charts[2].density = f64::NAN;
+        assert!(matches!(
+            pack(&charts, &cfg),
+            Err(PackError::BadDensity { chart: 2, .. })
+        ));
+    }
+
+    #[test]
     fn a_single_square_chart_fills_the_atlas() {
         let owned = vec![rect(1.0, 1.0)];
         let cfg = PackConfig::default();
@@ -1377,7 +1445,7 @@ pub(crate) mod tests {
         check(&owned, &atlas, &cfg);
         let one = PackConfig {
             max_atlases: 1,
-            ..cfg
+            ..cfg.clone()
         };
         assert!(matches!(
             pack(&shapes(&owned), &one),

@@ -11,7 +11,7 @@ use serde::Serialize;
 use crate::config::Config;
 use crate::mesh::clean::{self, CleanError};
 use crate::mesh::topology::{Topology, TopologyError};
-use crate::mesh::{Asset, OutputMesh};
+use crate::mesh::{Asset, Mesh, OutputMesh};
 use crate::metrics::{self, Distortion};
 use crate::pack::{self, PackError};
 use crate::param::{self, Method, ParamError};
@@ -91,14 +91,65 @@ pub struct UnwrapSummary {
     pub warnings: Vec<String>,
 }
 
+/// Each chart's texel density multiplier from `[pack] material_density`: the largest among
+/// its faces' materials (1 for a material not listed), and the listed names no material of
+/// the mesh has (a typo would otherwise change nothing, silently).
+fn chart_densities<'c>(
+    mesh: &Mesh,
+    surface: &crate::mesh::clean::Surface,
+    charts: &[crate::cut::ChartMesh],
+    by_name: &'c std::collections::BTreeMap<String, f64>,
+) -> (Vec<f64>, Vec<&'c str>) {
+    if by_name.is_empty() {
+        return (vec![1.0; charts.len()], Vec::new());
+    }
+    let per_material: Vec<f64> = mesh
+        .materials
+        .iter()
+        .map(|m| by_name.get(m).copied().unwrap_or(1.0))
+        .collect();
+    let density = charts
+        .iter()
+        .map(|ch| {
+            let d = ch
+                .face_surface
+                .iter()
+                .map(|&f| {
+                    let m = mesh.face_material[surface.face_source[f as usize] as usize];
+                    per_material.get(m as usize).copied().unwrap_or(1.0)
+                })
+                .fold(f64::NEG_INFINITY, f64::max);
+            if d.is_finite() { d } else { 1.0 }
+        })
+        .collect();
+    let unknown = by_name
+        .keys()
+        .filter(|k| !mesh.materials.contains(k))
+        .map(String::as_str)
+        .collect();
+    (density, unknown)
+}
+
 /// The warnings of [`UnwrapSummary::warnings`], worded for an asset-build log.
 fn warnings(
     c: &crate::mesh::clean::CleanupReport,
     fallback_charts: usize,
     flat_shaded: bool,
     (charts, max_charts): (usize, u32),
+    unknown_materials: &[&str],
 ) -> Vec<String> {
     let mut w = Vec::new();
+    if !unknown_materials.is_empty() {
+        w.push(format!(
+            "[pack] material_density names {} the asset has no material called (its materials \
+             keep density 1)",
+            unknown_materials
+                .iter()
+                .map(|m| format!("\"{m}\""))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ));
+    }
     if max_charts > 0 && charts > max_charts as usize {
         w.push(format!(
             "{charts} charts over [segment] max_charts = {max_charts}: charts merge only \
@@ -246,14 +297,18 @@ pub fn unwrap_observed(
     )?;
     stage_done(Stage::Flatten);
     let t3 = Instant::now();
+    let (density, unknown_materials) =
+        chart_densities(mesh, &surface, &flat.cut.charts, &cfg.pack.material_density);
     let shapes: Vec<pack::ChartShape> = flat
         .uv
         .iter()
         .zip(&flat.cut.charts)
-        .map(|(uv, ch)| pack::ChartShape {
+        .zip(density)
+        .map(|((uv, ch), density)| pack::ChartShape {
             uv,
             faces: &ch.faces,
             boundary: &ch.boundary,
+            density,
         })
         .collect();
     let atlas = pack::pack(&shapes, &cfg.pack)?;
@@ -356,6 +411,7 @@ pub fn unwrap_observed(
                 fallback_charts,
                 geom.flat_shaded,
                 (flat.cut.charts.len(), cfg.segment.max_charts),
+                &unknown_materials,
             ),
         },
     })

@@ -1,7 +1,7 @@
 //! Segmentation and seam cutting: every chart a disk, on every mesh; limits honoured;
 //! constraints respected; at least as good as xatlas on chart count and seam length.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use crate::common::*;
 use unfold::cut::{self, Cut};
@@ -44,10 +44,6 @@ fn assert_all_disks(name: &str, s: &Surface, c: &Cut) {
         seen.iter().all(|&x| x),
         "{name}: a face belongs to no chart"
     );
-}
-
-fn samples_dir() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("samples")
 }
 
 #[test]

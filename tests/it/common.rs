@@ -7,6 +7,11 @@ use unfold::mesh::clean::{CleanConfig, CleanupReport, Surface, clean};
 use unfold::mesh::topology::Topology;
 use unfold::mesh::{self, Asset};
 
+/// The project's own sample meshes.
+pub fn samples_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("samples")
+}
+
 /// The shared corpus folder: `UNFOLD_MESHES` if set, else `../shared/meshes` beside the repo.
 pub fn meshes_dir() -> PathBuf {
     std::env::var_os("UNFOLD_MESHES")

@@ -1015,3 +1015,78 @@ fn max_charts_caps_the_unwrapped_atlas_not_just_the_segmentation() {
         s.warnings
     );
 }
+
+#[test]
+fn material_density_gives_a_material_more_texels_and_names_unknown_materials() {
+    // The crate's lid (faces facing +z) as material "lid" at twice the texel density: its
+    // UV area per unit of 3D area must be four times the sides', and the atlas stay valid
+    // (unwrap verifies overlaps, padding and bounds).
+    let mut a = load(&samples_dir().join("crate.obj"));
+    a.mesh.materials = vec!["side".into(), "lid".into()];
+    let m = &mut a.mesh;
+    let mut lid_faces = 0;
+    for (f, t) in m.faces.iter().enumerate() {
+        let [p, q, r] = t.map(|v| m.positions[v as usize]);
+        let nz = (q[0] - p[0]) * (r[1] - p[1]) - (q[1] - p[1]) * (r[0] - p[0]);
+        let top = p[2].max(q[2]).max(r[2]) == p[2].min(q[2]).min(r[2]);
+        if top && nz > 0.0 && p[2] > 0.0 {
+            m.face_material[f] = 1;
+            lid_faces += 1;
+        }
+    }
+    assert!(lid_faces > 0, "the crate has a lid");
+    // UV area per 3D area, per material.
+    let density = |u: &unfold::pipeline::Unwrapped| {
+        let uv = u.mesh.uv.as_ref().expect("new UVs");
+        let mut sums = [[0.0f64; 2]; 2];
+        for (t, &src) in u.mesh.faces.iter().zip(&u.mesh.face_source) {
+            let p = t.map(|v| a.mesh.positions[u.mesh.vertex_source[v as usize] as usize]);
+            let w = t.map(|v| uv[v as usize].map(f64::from));
+            let (e1, e2) = (
+                [p[1][0] - p[0][0], p[1][1] - p[0][1], p[1][2] - p[0][2]],
+                [p[2][0] - p[0][0], p[2][1] - p[0][1], p[2][2] - p[0][2]],
+            );
+            let c = [
+                e1[1] * e2[2] - e1[2] * e2[1],
+                e1[2] * e2[0] - e1[0] * e2[2],
+                e1[0] * e2[1] - e1[1] * e2[0],
+            ];
+            let a3 = (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]).sqrt();
+            let auv = ((w[1][0] - w[0][0]) * (w[2][1] - w[0][1])
+                - (w[1][1] - w[0][1]) * (w[2][0] - w[0][0]))
+                .abs();
+            let k = a.mesh.face_material[src as usize] as usize;
+            sums[k][0] += auv;
+            sums[k][1] += a3;
+        }
+        sums.map(|[uv, xyz]| uv / xyz)
+    };
+    let mut cfg = unfold::config::Config::default();
+    let plain = unfold::pipeline::unwrap(&a, &cfg).expect("unwraps");
+    let [side, lid] = density(&plain);
+    assert!(
+        (lid / side - 1.0).abs() < 1e-3,
+        "uniform: lid/side {}",
+        lid / side
+    );
+    cfg.pack.material_density.insert("lid".into(), 2.0);
+    cfg.pack.material_density.insert("lod".into(), 3.0);
+    let weighted = unfold::pipeline::unwrap(&a, &cfg).expect("unwraps");
+    let [side, lid] = density(&weighted);
+    assert!(
+        (lid / side - 4.0).abs() < 4e-3,
+        "weighted: lid/side {}",
+        lid / side
+    );
+    let w = &weighted.summary.warnings;
+    assert!(
+        w.iter()
+            .any(|w| w.contains("\"lod\"") && !w.contains("\"lid\"")),
+        "{w:?}"
+    );
+    assert!(
+        plain.summary.warnings.is_empty(),
+        "{:?}",
+        plain.summary.warnings
+    );
+}
