@@ -72,6 +72,8 @@ fn corner_angles2(t: &[[f64; 2]; 3]) -> [f64; 3] {
 /// values (of UV → 3D), the flip and degeneracy counts, and per-face areas.
 struct Measured {
     counts: Distortion,
+    /// Flipped faces per chart.
+    chart_flipped: Vec<usize>,
     /// Good faces.
     idx: Vec<usize>,
     /// Γ and γ per good face.
@@ -110,6 +112,7 @@ fn measure(xyz: &[[[f64; 3]; 3]], uv: &[[[f64; 2]; 3]], chart: &[u32], nc: usize
         0.0
     };
     let mut out = Distortion::default();
+    let mut chart_flipped = vec![0; nc];
     let mut good = vec![false; nf];
     for f in 0..nf {
         let c = chart[f] as usize;
@@ -120,6 +123,7 @@ fn measure(xyz: &[[[f64; 3]; 3]], uv: &[[[f64; 2]; 3]], chart: &[u32], nc: usize
             out.degenerate_uv_faces += 1;
         } else if auv[f].signum() != major {
             out.flipped_faces += 1;
+            chart_flipped[c] += 1;
         }
         good[f] = !degen_uv && !degen_3d;
     }
@@ -147,6 +151,7 @@ fn measure(xyz: &[[[f64; 3]; 3]], uv: &[[[f64; 2]; 3]], chart: &[u32], nc: usize
     }
     Measured {
         counts: out,
+        chart_flipped,
         idx,
         gam_big,
         gam_small,
@@ -178,19 +183,51 @@ pub fn stretch_and_conformal(
     (Some((l2 / wsum).sqrt()), Some(conf_mean / wsum))
 }
 
+/// One chart's share of an atlas's distortion, each chart normalised to its own area: the
+/// terms [`Distortion::stretch_l2_per_chart`] and [`Distortion::conformal_mean`] sum over
+/// it, so a report can say which charts carry them. `None` for a chart with no face that has
+/// area in both spaces.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct ChartDistortion {
+    /// Faces whose UV orientation is opposite to the chart's majority.
+    pub flipped_faces: usize,
+    /// Sander L2 stretch of the chart alone, normalised to its own area.
+    pub stretch_l2: Option<f64>,
+    /// Its area-weighted mean σ1/σ2.
+    pub conformal_mean: Option<f64>,
+}
+
 /// Measures the map from 3D triangles `xyz` to UV triangles `uv`, `chart` per face.
 pub fn distortion(xyz: &[[[f64; 3]; 3]], uv: &[[[f64; 2]; 3]], chart: &[u32]) -> Distortion {
+    distortion_by_chart(xyz, uv, chart).0
+}
+
+/// [`distortion`], and each chart's own stretch and angle distortion (charts `0..` the
+/// largest id in `chart`).
+pub fn distortion_by_chart(
+    xyz: &[[[f64; 3]; 3]],
+    uv: &[[[f64; 2]; 3]],
+    chart: &[u32],
+) -> (Distortion, Vec<ChartDistortion>) {
     let nc = chart.iter().map(|&c| c as usize + 1).max().unwrap_or(0);
     let Measured {
         counts: mut out,
+        chart_flipped,
         idx,
         gam_big,
         gam_small,
         a3,
         auv,
     } = measure(xyz, uv, chart, nc);
+    let mut charts: Vec<ChartDistortion> = chart_flipped
+        .iter()
+        .map(|&flipped_faces| ChartDistortion {
+            flipped_faces,
+            ..ChartDistortion::default()
+        })
+        .collect();
     if idx.is_empty() {
-        return out;
+        return (out, charts);
     }
     let w: Vec<f64> = idx.iter().map(|&f| a3[f]).collect();
     let ag: Vec<f64> = idx.iter().map(|&f| auv[f].abs()).collect();
@@ -209,6 +246,8 @@ pub fn distortion(xyz: &[[[f64; 3]; 3]], uv: &[[[f64; 2]; 3]], chart: &[u32]) ->
         c3[chart[f] as usize] += w[i];
     }
     let mut l2c = 0.0;
+    // Per chart: Σ L2² · w and Σ σ1/σ2 · w.
+    let mut by_chart = vec![(0.0f64, 0.0f64); nc];
     let (mut seed_a2, mut seed_amax) = (0.0, 0.0f64);
     let (mut seed_b2, mut seed_bmax) = (0.0, 0.0f64);
     for (i, &f) in idx.iter().enumerate() {
@@ -217,9 +256,12 @@ pub fn distortion(xyz: &[[[f64; 3]; 3]], uv: &[[[f64; 2]; 3]], chart: &[u32]) ->
         l2 += l2t * l2t * w[i];
         linf = linf.max(g * k);
         let cidx = chart[f] as usize;
-        l2c += ((g * g + s * s) / 2.0) * (ca[cidx] / c3[cidx]) * w[i];
+        let l2ct = ((g * g + s * s) / 2.0) * (ca[cidx] / c3[cidx]) * w[i];
+        l2c += l2ct;
         let conf = g / s;
         conf_mean += conf * w[i];
+        by_chart[cidx].0 += l2ct;
+        by_chart[cidx].1 += conf * w[i];
         conf_max = conf_max.max(conf);
         let (s1, s2) = (1.0 / (s * k), 1.0 / (g * k));
         let det = s1 * s2;
@@ -252,7 +294,13 @@ pub fn distortion(xyz: &[[[f64; 3]; 3]], uv: &[[[f64; 2]; 3]], chart: &[u32]) ->
     out.seed_linf_area = Some(seed_amax);
     out.seed_l2_angle = Some(seed_b2.sqrt());
     out.seed_linf_angle = Some(seed_bmax);
-    out
+    for ((c, &(l2, conf)), &w) in charts.iter_mut().zip(&by_chart).zip(&c3) {
+        if w > 0.0 {
+            c.stretch_l2 = Some((l2 / w).sqrt());
+            c.conformal_mean = Some(conf / w);
+        }
+    }
+    (out, charts)
 }
 
 #[cfg(test)]
@@ -287,5 +335,24 @@ mod tests {
         assert!(d.stretch_l2.unwrap() > 1.001 && d.conformal_mean.unwrap() > 1.001);
         assert_eq!(l2, d.stretch_l2);
         assert_eq!(conformal, d.conformal_mean);
+        // Split into two charts (one scaled up in UV): each chart's own measures are the
+        // single-chart ones, whatever the other chart does.
+        let half = xyz.len() / 2;
+        let mut uv2 = uv.clone();
+        for t in &mut uv2[half..] {
+            *t = t.map(|p| [3.0 * p[0] + 40.0, 3.0 * p[1]]);
+        }
+        // One triangle of the second chart turned over (its UV corners swapped).
+        uv2[half + 3].swap(1, 2);
+        let chart: Vec<u32> = (0..xyz.len()).map(|f| (f >= half) as u32).collect();
+        let (d2, per) = distortion_by_chart(&xyz, &uv2, &chart);
+        assert_eq!(d2.flipped_faces, 1);
+        assert_eq!((per[0].flipped_faces, per[1].flipped_faces), (0, 1));
+        for (c, range) in [(0, 0..half), (1, half..xyz.len())] {
+            let (l2, conformal) = stretch_and_conformal(&xyz[range.clone()], &uv2[range]);
+            let close = |a: Option<f64>, b: Option<f64>| (a.unwrap() - b.unwrap()).abs() < 1e-12;
+            assert!(close(per[c].stretch_l2, l2), "chart {c}");
+            assert!(close(per[c].conformal_mean, conformal), "chart {c}");
+        }
     }
 }

@@ -17,6 +17,43 @@ use crate::segment::{self, SegmentConfig};
 /// back layer with charts of their own; they are no longer in `cleanup.set_aside`.
 pub const SCHEMA_VERSION: u32 = 2;
 
+/// One chart of an unwrapped atlas, in the order of the output's chart ids: where the packer
+/// put it and what its map costs, so a person comparing atlases can see which charts carry
+/// the distortion and a tool can find a chart's texels.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ChartEntry {
+    /// Faces of the cleaned surface in the chart.
+    pub faces: usize,
+    /// Its share of the surface's 3D area.
+    pub area_share: f64,
+    /// The map it kept: LSCM (refined) or the mean-value fallback.
+    pub method: crate::param::Method,
+    /// Atlas page (UDIM-style tile u ∈ [page, page + 1]).
+    pub page: u32,
+    /// The chart's footprint rectangle on its page, in texels from the page's lower-left
+    /// corner (u right, v up, as UVs run; an image row is resolution − 1 − y), padding not
+    /// included.
+    pub x: i32,
+    /// See `x`.
+    pub y: i32,
+    /// Footprint width, texels.
+    pub width: i32,
+    /// Footprint height, texels.
+    pub height: i32,
+    /// Turn the packer gave the flattened chart, degrees counter-clockwise in [0, 360).
+    pub rotation_degrees: f64,
+    /// The chart's texel density: the atlas's, times its `[pack] material_density`.
+    pub texels_per_unit: f64,
+    /// Sander L2 stretch of the chart alone (normalised to its own area) on the written UVs.
+    pub stretch_l2: Option<f64>,
+    /// Its area-weighted mean σ1/σ2 on the written UVs.
+    pub conformal_mean: Option<f64>,
+    /// Its triangles flipped against its orientation, on the written UVs.
+    pub flipped_faces: usize,
+    /// Crossings and touches of its boundary loop, on its flattened map.
+    pub boundary_intersections: usize,
+}
+
 /// `unfold inspect`: what the file holds, what cleanup did, and the topology it leaves.
 #[derive(Debug, Clone, Serialize)]
 pub struct InspectReport {

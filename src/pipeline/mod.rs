@@ -86,6 +86,8 @@ pub struct UnwrapSummary {
     pub texels_per_unit: f64,
     /// Milliseconds per stage: clean, segment, flatten (incl. cut and repair), pack.
     pub milliseconds: [f64; 4],
+    /// Per chart: placement, density and distortion.
+    pub chart_table: Vec<crate::report::ChartEntry>,
     /// What a person should look at although the asset succeeded: input defects cleanup
     /// worked around, charts that needed the fallback map.
     pub warnings: Vec<String>,
@@ -303,7 +305,7 @@ pub fn unwrap_observed(
         .uv
         .iter()
         .zip(&flat.cut.charts)
-        .zip(density)
+        .zip(density.iter().copied())
         .map(|((uv, ch), density)| pack::ChartShape {
             uv,
             faces: &ch.faces,
@@ -353,10 +355,10 @@ pub fn unwrap_observed(
         .collect();
     // Verify what is written: the packer guarantees these, this proves it on every output.
     // The three checks are independent; run side by side they cost the slowest one.
-    let ((distortion, overlaps), raster) = rayon::join(
+    let (((distortion, per_chart), overlaps), raster) = rayon::join(
         || {
             rayon::join(
-                || metrics::distortion(&xyz, &tuv, &fchart),
+                || metrics::distortion_by_chart(&xyz, &tuv, &fchart),
                 || crate::validate::overlapping_pairs(&tuv),
             )
         },
@@ -381,6 +383,39 @@ pub fn unwrap_observed(
     }
     stage_done(Stage::Pack);
     let chart_summary = crate::report::measure_cut(&geom, &flat.cut, [t2 - t1, t3 - t2]);
+    let total_area: f64 = geom.area.iter().sum();
+    let chart_table = flat
+        .cut
+        .charts
+        .iter()
+        .zip(flat.method.iter().zip(&flat.checks))
+        .zip(atlas.placements.iter().zip(&density))
+        .enumerate()
+        .map(|(c, ((ch, (&method, check)), (p, &d)))| {
+            let area: f64 = ch.face_surface.iter().map(|&f| geom.area[f as usize]).sum();
+            let measured = per_chart.get(c).copied().unwrap_or_default();
+            crate::report::ChartEntry {
+                faces: ch.face_surface.len(),
+                area_share: if total_area > 0.0 {
+                    area / total_area
+                } else {
+                    0.0
+                },
+                method,
+                page: p.page,
+                x: p.x,
+                y: p.y,
+                width: p.width,
+                height: p.height,
+                rotation_degrees: p.angle.to_degrees().rem_euclid(360.0),
+                texels_per_unit: atlas.texels_per_unit * d,
+                stretch_l2: measured.stretch_l2,
+                conformal_mean: measured.conformal_mean,
+                flipped_faces: measured.flipped_faces,
+                boundary_intersections: check.boundary_intersections,
+            }
+        })
+        .collect();
     let ms = |a: Instant, b: Instant| (b - a).as_secs_f64() * 1e3;
     let fallback_charts = flat
         .method
@@ -406,6 +441,7 @@ pub fn unwrap_observed(
             padding: cfg.pack.padding,
             texels_per_unit: atlas.texels_per_unit,
             milliseconds: [ms(t0, t1), ms(t1, t2), ms(t2, t3), ms(t3, t4)],
+            chart_table,
             warnings: warnings(
                 &cleanup,
                 fallback_charts,

@@ -1090,3 +1090,70 @@ fn material_density_gives_a_material_more_texels_and_names_unknown_materials() {
         plain.summary.warnings
     );
 }
+
+#[test]
+fn the_chart_table_places_every_chart_where_its_uvs_are_and_sums_to_the_atlas_measures() {
+    let a = load(&samples_dir().join("genus2.obj"));
+    let cfg = unfold::config::Config::default();
+    let u = unfold::pipeline::unwrap(&a, &cfg).expect("unwraps");
+    let s = &u.summary;
+    let table = &s.chart_table;
+    assert_eq!(table.len(), s.charts.charts);
+    let share: f64 = table.iter().map(|r| r.area_share).sum();
+    assert!((share - 1.0).abs() < 1e-9, "area shares sum to {share}");
+    // The atlas's per-chart L2 and mean σ1/σ2 are the charts' own, weighted by area.
+    let conf: f64 = table
+        .iter()
+        .map(|r| r.area_share * r.conformal_mean.unwrap())
+        .sum();
+    let l2: f64 = table
+        .iter()
+        .map(|r| r.area_share * r.stretch_l2.unwrap().powi(2))
+        .sum::<f64>()
+        .sqrt();
+    let d = &s.distortion;
+    assert!((conf - d.conformal_mean.unwrap()).abs() < 1e-9, "{conf}");
+    assert!((l2 - d.stretch_l2_per_chart.unwrap()).abs() < 1e-9, "{l2}");
+    // Each chart's written UVs lie inside its footprint rectangle, at the atlas's density.
+    let uv = u.mesh.uv.as_ref().expect("new UVs");
+    let res = s.resolution as f64;
+    let mut lo = vec![[f64::INFINITY; 2]; table.len()];
+    let mut hi = vec![[f64::NEG_INFINITY; 2]; table.len()];
+    for (t, &c) in u.mesh.faces.iter().zip(&u.face_chart) {
+        for &v in t {
+            let p = uv[v as usize].map(|x| f64::from(x) * res);
+            for k in 0..2 {
+                lo[c as usize][k] = lo[c as usize][k].min(p[k]);
+                hi[c as usize][k] = hi[c as usize][k].max(p[k]);
+            }
+        }
+    }
+    for (c, r) in table.iter().enumerate() {
+        let (x0, y0) = (r.x as f64, r.y as f64);
+        let (x1, y1) = (x0 + r.width as f64, y0 + r.height as f64);
+        assert!(
+            lo[c][0] >= x0 - 1e-3 && hi[c][0] <= x1 + 1e-3,
+            "chart {c}: u {:?}..{:?} outside {x0}..{x1}",
+            lo[c][0],
+            hi[c][0]
+        );
+        assert!(
+            lo[c][1] >= y0 - 1e-3 && hi[c][1] <= y1 + 1e-3,
+            "chart {c}: v {:?}..{:?} outside {y0}..{y1}",
+            lo[c][1],
+            hi[c][1]
+        );
+        // The footprint is the chart's box grown by at most the bilinear reach and a texel.
+        assert!(
+            lo[c][0] - x0 < 2.0 && x1 - hi[c][0] < 2.0,
+            "chart {c} box too wide"
+        );
+        assert!(
+            lo[c][1] - y0 < 2.0 && y1 - hi[c][1] < 2.0,
+            "chart {c} box too tall"
+        );
+        assert_eq!(r.texels_per_unit, s.texels_per_unit);
+        assert!((0.0..360.0).contains(&r.rotation_degrees));
+        assert_eq!((r.flipped_faces, r.boundary_intersections), (0, 0), "chart {c}");
+    }
+}
