@@ -340,6 +340,9 @@ fn load_config(path: Option<&Path>) -> Result<Config> {
     })
 }
 
+/// Material names `inspect` prints before cutting the list short.
+const SHOWN_MATERIALS: usize = 8;
+
 fn inspect_text(r: &InspectReport) -> String {
     let mut s = String::new();
     let i = &r.input;
@@ -356,10 +359,25 @@ fn inspect_text(r: &InspectReport) -> String {
     let _ = writeln!(s, "{}", r.file);
     let _ = writeln!(
         s,
-        "  input    {} vertices, {} faces, {} material(s), {} group(s), attributes: {}",
+        "  input    {} vertices, {} faces, {} material(s){}, {} group(s), attributes: {}",
         i.vertices,
         i.faces,
         i.materials,
+        if i.material_names.iter().all(String::is_empty) {
+            String::new()
+        } else {
+            // The names `[pack] material_density` takes; a long list is cut (the JSON has all).
+            let mut names: Vec<String> = i
+                .material_names
+                .iter()
+                .take(SHOWN_MATERIALS)
+                .map(|n| format!("\"{n}\""))
+                .collect();
+            if i.material_names.len() > SHOWN_MATERIALS {
+                names.push(format!("{} more", i.material_names.len() - SHOWN_MATERIALS));
+            }
+            format!(" ({})", names.join(", "))
+        },
         i.groups,
         if attrs.is_empty() {
             "none".to_string()

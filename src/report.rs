@@ -116,6 +116,9 @@ pub struct InputSummary {
     pub colors: bool,
     /// Distinct materials used by faces.
     pub materials: usize,
+    /// Their names, in the file's order (the keys `[pack] material_density` takes; an unnamed
+    /// default material is "").
+    pub material_names: Vec<String>,
     /// Groups (OBJ objects/groups, glTF primitives).
     pub groups: usize,
     /// Bounding box minimum.
@@ -197,12 +200,17 @@ pub fn inspect(
     let mesh = rewound.as_ref().unwrap_or(&asset.mesh);
     let topo = Topology::build(&surface.faces, surface.positions.len())?;
     let (lo, hi) = mesh.bounds().unwrap_or(([0.0; 3], [0.0; 3]));
-    let distinct = |ids: &[u32]| {
+    let used = |ids: &[u32]| {
         let mut v = ids.to_vec();
         v.sort_unstable();
         v.dedup();
-        v.len()
+        v
     };
+    let distinct = |ids: &[u32]| used(ids).len();
+    let material_names = used(&mesh.face_material)
+        .into_iter()
+        .map(|m| mesh.materials.get(m as usize).cloned().unwrap_or_default())
+        .collect();
     let input = InputSummary {
         vertices: mesh.positions.len(),
         faces: mesh.faces.len(),
@@ -211,6 +219,7 @@ pub fn inspect(
         tangents: mesh.tangents.is_some(),
         colors: mesh.colors.is_some(),
         materials: distinct(&mesh.face_material),
+        material_names,
         groups: distinct(&mesh.face_group),
         bounds_min: lo,
         bounds_max: hi,

@@ -38,6 +38,17 @@ fn inspect_text_reports_components_and_cleanup() {
     let s = String::from_utf8(out.stdout).unwrap();
     assert!(s.contains("2 double-sided"), "{s}");
     assert!(s.contains("genus = 0"), "{s}");
+    // Material names, the keys [pack] material_density takes.
+    let p = corpus("damaged-helmet/DamagedHelmet.gltf");
+    let out = unfold(&["inspect", p.to_str().unwrap()]);
+    let s = String::from_utf8(out.stdout).unwrap();
+    assert!(s.contains("1 material(s) (\"Material_MR\")"), "{s}");
+    let out = unfold(&["inspect", p.to_str().unwrap(), "--json"]);
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(
+        r["input"]["material_names"],
+        serde_json::json!(["Material_MR"])
+    );
 }
 
 #[test]

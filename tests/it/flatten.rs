@@ -1154,6 +1154,10 @@ fn the_chart_table_places_every_chart_where_its_uvs_are_and_sums_to_the_atlas_me
         );
         assert_eq!(r.texels_per_unit, s.texels_per_unit);
         assert!((0.0..360.0).contains(&r.rotation_degrees));
-        assert_eq!((r.flipped_faces, r.boundary_intersections), (0, 0), "chart {c}");
+        assert_eq!(
+            (r.flipped_faces, r.boundary_intersections),
+            (0, 0),
+            "chart {c}"
+        );
     }
 }
