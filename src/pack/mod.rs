@@ -223,10 +223,14 @@ impl Oriented {
         texel_position(shape.uv[v as usize], self.angle, self.lo, self.scale)
     }
 
+    /// Cells of the footprint's box.
+    fn cells(&self) -> usize {
+        (self.test.max_x() - self.test.min_x()).max(0) as usize * self.test.rows.len()
+    }
+
     fn core(&self) -> Option<[i32; 3]> {
         *self.core.get_or_init(|| {
-            let cells =
-                (self.test.max_x() - self.test.min_x()).max(0) as usize * self.test.rows.len();
+            let cells = self.cells();
             if cells < CORE_MIN_CELLS {
                 return None;
             }
@@ -242,9 +246,20 @@ impl Oriented {
 const CORE_SIDES: [i32; 9] = [4, 6, 8, 12, 16, 24, 32, 48, 64];
 
 /// Footprints whose box has fewer cells than this get no core either: their searches are
-/// short, and most gaps take them (on DamagedHelmet-as-OBJ, charts under 300 texels made 8 %
-/// of the searches' candidates).
-const CORE_MIN_CELLS: usize = 400;
+/// short, and most gaps take them.
+const CORE_MIN_CELLS: usize = 100;
+
+/// Footprints whose box has fewer cells than this (but at least [`CORE_MIN_CELLS`]) start
+/// squares of their core's side on a page only once it holds [`SMALL_CORE_CHARTS`] charts;
+/// they use squares larger charts started at any time. On DamagedHelmet (874 charts), charts
+/// of 100-400 cells made a third of the search time, and their cores cut the pack stage by
+/// about 10 % (2.36-2.40 s -> 2.05-2.18 s, 7 of 7 paired runs; pack_1000_charts_2048 3.36 ->
+/// 3.02 s); on pages of a few dozen charts (cow, bunny) their squares cost more to keep than
+/// they save (pack stage +3-7 %), hence the count.
+const SMALL_CORE_CELLS: usize = 400;
+
+/// See [`SMALL_CORE_CELLS`].
+const SMALL_CORE_CHARTS: usize = 128;
 
 /// Footprints whose box has more cells than this get no core: finding the square costs a
 /// step per cell, and such charts go in first, onto pages too empty for a core to pay.
@@ -527,7 +542,13 @@ impl<'a> Packer<'a> {
                 if count[p] < CORE_CHARTS || pages[p].work() < CORE_WORK * count[p] as u64 {
                     continue;
                 }
-                for side in mine.iter().filter_map(|o| o.core()).map(|c| c[2]) {
+                let small_too = count[p] >= SMALL_CORE_CHARTS;
+                for side in mine
+                    .iter()
+                    .filter(|o| small_too || o.cells() >= SMALL_CORE_CELLS)
+                    .filter_map(|o| o.core())
+                    .map(|c| c[2])
+                {
                     squares[p]
                         .entry(side)
                         .or_insert_with(|| Squares::new(&pages[p], side));
