@@ -274,6 +274,15 @@ pub fn measure_cut(
     cut: &Cut,
     times: [std::time::Duration; 2],
 ) -> ChartSummary {
+    measure_cut_and_shares(geom, cut, times).0
+}
+
+/// [`measure_cut`], and each chart's share of the surface's area (for the chart table).
+pub fn measure_cut_and_shares(
+    geom: &segment::FaceGeom,
+    cut: &Cut,
+    times: [std::time::Duration; 2],
+) -> (ChartSummary, Vec<f64>) {
     let total_area: f64 = geom.area.iter().sum();
     let seam_length: f64 = cut.seams.iter().map(|&h| geom.edge_len[h as usize]).sum();
     // Per chart in parallel (each builds its own topology), summed in chart order.
@@ -308,7 +317,7 @@ pub fn measure_cut(
             0.0
         }
     };
-    ChartSummary {
+    let summary = ChartSummary {
         charts: cut.charts.len(),
         disk_charts: disks,
         seam_edges: cut.seams.len(),
@@ -322,7 +331,11 @@ pub fn measure_cut(
         largest_chart_share: share(largest),
         projected_stretch_mean: share(stretch_acc),
         milliseconds: times.map(|d| d.as_secs_f64() * 1e3),
-    }
+    };
+    (
+        summary,
+        per_chart.iter().map(|&(a, _, _)| share(a)).collect(),
+    )
 }
 
 /// `unfold unwrap --report`: what one unwrap produced.

@@ -382,25 +382,21 @@ pub fn unwrap_observed(
         });
     }
     stage_done(Stage::Pack);
-    let chart_summary = crate::report::measure_cut(&geom, &flat.cut, [t2 - t1, t3 - t2]);
-    let total_area: f64 = geom.area.iter().sum();
+    let (chart_summary, area_shares) =
+        crate::report::measure_cut_and_shares(&geom, &flat.cut, [t2 - t1, t3 - t2]);
     let chart_table = flat
         .cut
         .charts
         .iter()
         .zip(flat.method.iter().zip(&flat.checks))
         .zip(atlas.placements.iter().zip(&density))
+        .zip(area_shares)
         .enumerate()
-        .map(|(c, ((ch, (&method, check)), (p, &d)))| {
-            let area: f64 = ch.face_surface.iter().map(|&f| geom.area[f as usize]).sum();
+        .map(|(c, (((ch, (&method, check)), (p, &d)), area_share))| {
             let measured = per_chart.get(c).copied().unwrap_or_default();
             crate::report::ChartEntry {
                 faces: ch.face_surface.len(),
-                area_share: if total_area > 0.0 {
-                    area / total_area
-                } else {
-                    0.0
-                },
+                area_share,
                 method,
                 page: p.page,
                 x: p.x,

@@ -4,6 +4,7 @@
 use std::path::Path;
 
 use crate::common::*;
+use unfold::geom::{cross, norm, sub};
 use unfold::mesh::clean::{CleanConfig, CleanupReport, Surface, clean};
 use unfold::mesh::topology::Topology;
 use unfold::mesh::{self, Asset};
@@ -1042,16 +1043,7 @@ fn material_density_gives_a_material_more_texels_and_names_unknown_materials() {
         for (t, &src) in u.mesh.faces.iter().zip(&u.mesh.face_source) {
             let p = t.map(|v| a.mesh.positions[u.mesh.vertex_source[v as usize] as usize]);
             let w = t.map(|v| uv[v as usize].map(f64::from));
-            let (e1, e2) = (
-                [p[1][0] - p[0][0], p[1][1] - p[0][1], p[1][2] - p[0][2]],
-                [p[2][0] - p[0][0], p[2][1] - p[0][1], p[2][2] - p[0][2]],
-            );
-            let c = [
-                e1[1] * e2[2] - e1[2] * e2[1],
-                e1[2] * e2[0] - e1[0] * e2[2],
-                e1[0] * e2[1] - e1[1] * e2[0],
-            ];
-            let a3 = (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]).sqrt();
+            let a3 = norm(cross(sub(p[1], p[0]), sub(p[2], p[0])));
             let auv = ((w[1][0] - w[0][0]) * (w[2][1] - w[0][1])
                 - (w[1][1] - w[0][1]) * (w[2][0] - w[0][0]))
                 .abs();
