@@ -9,9 +9,10 @@
 
 use faer::Side;
 use faer::prelude::*;
-use faer::sparse::{SparseColMat, Triplet};
+use faer::sparse::{SparseColMat, SymbolicSparseColMat};
 
 use super::ParamError;
+use super::adjacency::Adjacency;
 use crate::geom::{cross, dot, norm, normalize, sub};
 
 /// Flattens a disk-shaped triangle mesh; `boundary` is its boundary loop (vertex ids, in
@@ -55,21 +56,21 @@ pub fn lscm(
     // coupling across an inner edge cancels between its two triangles (and a vertex's own u-v
     // term within each). Leaving them out of the matrix makes it two Laplacians joined only
     // along the boundary, which factorises with far less fill than the full 2×2-block pattern.
-    let rim: crate::hash::FastSet<(u32, u32)> = (0..boundary.len())
-        .map(|k| {
-            let (a, b) = (boundary[k], boundary[(k + 1) % boundary.len()]);
-            (a.min(b), a.max(b))
-        })
-        .collect();
-    let mut on_rim = vec![false; n];
-    for &v in boundary {
-        on_rim[v as usize] = true;
+    //
+    // Per vertex pair (a slot of the adjacency): `lap`, the entry of both Laplacians, and
+    // `cpl`, the coupling K[(i, u), (j, v)] (K[(i, v), (j, u)] is its negative); `rim` marks
+    // the boundary edges, the only pairs whose coupling is kept.
+    let adj = Adjacency::new(n, faces);
+    let mut lap = vec![0.0f64; adj.len()];
+    let mut cpl = vec![0.0f64; adj.len()];
+    let mut rim = vec![false; adj.len()];
+    for k in 0..boundary.len() {
+        let (a, b) = (boundary[k], boundary[(k + 1) % boundary.len()]);
+        if a != b {
+            rim[adj.slot(a, b)] = true;
+            rim[adj.slot(b, a)] = true;
+        }
     }
-    let couples = |a: u32, b: u32| {
-        a != b && on_rim[a as usize] && on_rim[b as usize] && rim.contains(&(a.min(b), a.max(b)))
-    };
-    let mut trip: Vec<Triplet<usize, usize, f64>> = Vec::with_capacity(faces.len() * 12);
-    let mut rhs = vec![0.0f64; 2 * m];
     for f in faces {
         let p = f.map(|v| positions[v as usize]);
         let e1 = sub(p[1], p[0]);
@@ -83,68 +84,63 @@ pub fn lscm(
         let y = normalize(cross(nrm, e1));
         let q = [[0.0, 0.0], [norm(e1), 0.0], [dot(e2, x), dot(e2, y)]];
         let w = 1.0 / d.sqrt();
-        // Two real rows: Re and Im of Σ c_j U_j, c_j = (y_{j+1} − y_{j+2}) + i (x_{j+2} − x_{j+1}).
-        // Columns: (vertex, component) with component 0 = u, 1 = v.
-        let mut rows = [[(0u32, 0u8, 0.0f64); 6]; 2];
-        for j in 0..3 {
+        // Two real rows, Re and Im of Σ c_j U_j with c_j = a_j + i b_j,
+        // a_j = y_{j+1} − y_{j+2}, b_j = x_{j+2} − x_{j+1}: u_j enters them with a_j and b_j,
+        // v_j with −b_j and a_j. Their products give the triangle's share of each entry.
+        let ab: [(f64, f64); 3] = std::array::from_fn(|j| {
             let (j1, j2) = ((j + 1) % 3, (j + 2) % 3);
-            let a = (q[j1][1] - q[j2][1]) * w;
-            let b = (q[j2][0] - q[j1][0]) * w;
-            rows[0][2 * j] = (f[j], 0, a);
-            rows[0][2 * j + 1] = (f[j], 1, -b);
-            rows[1][2 * j] = (f[j], 0, b);
-            rows[1][2 * j + 1] = (f[j], 1, a);
-        }
-        let col = |v: u32, c: u8| free[v as usize] as usize + c as usize * m;
-        let pin_value = |v: u32, c: u8| {
-            pinned
-                .iter()
-                .find(|(pv, _)| *pv == v)
-                .map(|(_, p)| p[c as usize])
-                .unwrap_or(0.0)
-        };
-        // Local 6×6 block rowsᵀ·rows; only the lower triangle (global row ≥ column) is
-        // stored, which is all the Cholesky factorisation reads: a third of the triplets.
-        let vars: [(u32, u8); 6] = [0, 1, 2, 3, 4, 5].map(|i| (f[i / 2], (i % 2) as u8));
-        let coef = |row: &[(u32, u8, f64); 6], i: usize| {
-            let (v, c) = vars[i];
-            row.iter()
-                .find(|e| e.0 == v && e.1 == c)
-                .map_or(0.0, |e| e.2)
-        };
-        let mut local = [[0.0f64; 6]; 6];
-        for row in &rows {
-            let r: [f64; 6] = std::array::from_fn(|i| coef(row, i));
-            for (i, li) in local.iter_mut().enumerate() {
-                for (j, lij) in li.iter_mut().enumerate() {
-                    *lij += r[i] * r[j];
-                }
-            }
-        }
-        for i in 0..6 {
-            let (vi, ci) = vars[i];
-            if free[vi as usize] == u32::MAX {
-                continue;
-            }
-            let gi = col(vi, ci);
-            for j in 0..6 {
-                let (vj, cj) = vars[j];
-                if ci != cj && !couples(vi, vj) {
-                    continue;
-                }
-                if free[vj as usize] == u32::MAX {
-                    rhs[gi] -= local[i][j] * pin_value(vj, cj);
-                } else {
-                    let gj = col(vj, cj);
-                    if gi >= gj {
-                        trip.push(Triplet::new(gi, gj, local[i][j]));
-                    }
-                }
+            ((q[j1][1] - q[j2][1]) * w, (q[j2][0] - q[j1][0]) * w)
+        });
+        for i in 0..3 {
+            let (ai, bi) = ab[i];
+            for j in 0..3 {
+                let (aj, bj) = ab[j];
+                let s = adj.slot(f[i], f[j]);
+                lap[s] += ai * aj + bi * bj;
+                cpl[s] += aj * bi - ai * bj;
             }
         }
     }
-    let k = SparseColMat::<usize, f64>::try_new_from_triplets(2 * m, 2 * m, &trip)
-        .map_err(|_| ParamError::Solve("could not assemble the LSCM system"))?;
+    let pin_of = |v: u32| pinned.iter().find(|(pv, _)| *pv == v).map(|(_, p)| *p);
+    let mut rhs = vec![0.0f64; 2 * m];
+    // The lower triangle, column by column (all the Cholesky factorisation reads): u columns,
+    // then v columns, each vertex's rows ascending, u rows before v rows.
+    let mut col_ptr = Vec::with_capacity(2 * m + 1);
+    let mut row_idx: Vec<usize> = Vec::with_capacity(adj.len() + 4 * boundary.len());
+    let mut val: Vec<f64> = Vec::with_capacity(row_idx.capacity());
+    col_ptr.push(0);
+    for c in 0..2 {
+        for j in 0..n as u32 {
+            let fj = free[j as usize];
+            if fj == u32::MAX {
+                continue;
+            }
+            for (s, i) in adj.row(j) {
+                if let Some(p) = pin_of(i) {
+                    // A pinned neighbour's known value moves to the right-hand side.
+                    let coupled = if rim[s] { cpl[s] } else { 0.0 };
+                    let (own, other) = (p[c], p[1 - c]);
+                    let sign = if c == 0 { 1.0 } else { -1.0 };
+                    rhs[fj as usize + c * m] -= lap[s] * own + sign * coupled * other;
+                } else if i >= j {
+                    row_idx.push(free[i as usize] as usize + c * m);
+                    val.push(lap[s]);
+                }
+            }
+            if c == 0 {
+                for (s, i) in adj.row(j) {
+                    if rim[s] && free[i as usize] != u32::MAX {
+                        // K[(i, v), (j, u)] = −K[(i, u), (j, v)] = K[(j, u), (i, v)].
+                        row_idx.push(free[i as usize] as usize + m);
+                        val.push(cpl[s]);
+                    }
+                }
+            }
+            col_ptr.push(row_idx.len());
+        }
+    }
+    let symbolic = SymbolicSparseColMat::<usize>::new_checked(2 * m, 2 * m, col_ptr, None, row_idx);
+    let k = SparseColMat::<usize, f64>::new(symbolic, val);
     let llt = k
         .sp_cholesky(Side::Lower)
         .map_err(|_| ParamError::Solve("LSCM normal equations are not positive definite"))?;

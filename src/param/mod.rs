@@ -21,6 +21,7 @@
 //! order, so the output does not depend on the thread count.
 
 mod absorb;
+mod adjacency;
 pub mod convex;
 pub mod lscm;
 pub mod refine;

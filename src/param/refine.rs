@@ -19,9 +19,10 @@
 use faer::Side;
 use faer::prelude::*;
 use faer::sparse::linalg::solvers::Llt;
-use faer::sparse::{SparseColMat, Triplet};
+use faer::sparse::{SparseColMat, SymbolicSparseColMat};
 use rayon::prelude::*;
 
+use super::adjacency::Adjacency;
 use crate::geom::{cross, dot, norm, normalize, sub};
 
 /// The factorised Dirichlet Laplacian K = Σ_T A_T G_Tᵀ G_T (G_T the gradient of a linear
@@ -35,9 +36,10 @@ struct Precond {
 
 impl Precond {
     fn new(tris: &[Tri], n: usize) -> Option<Precond> {
-        let mut trip: Vec<Triplet<usize, usize, f64>> = Vec::with_capacity(tris.len() * 6 + n);
-        let mut diag = vec![0.0; n];
-        for t in tris {
+        let faces: Vec<[u32; 3]> = tris.iter().map(|t| t.v.map(|v| v as u32)).collect();
+        let adj = Adjacency::new(n, &faces);
+        let mut entry = vec![0.0; adj.len()];
+        for (t, f) in tris.iter().zip(&faces) {
             let m = &t.pinv;
             // Gradient coefficients (x and y components) of corners a, b, c.
             let g = [
@@ -47,32 +49,34 @@ impl Precond {
             ];
             for i in 0..3 {
                 for j in 0..3 {
-                    let (vi, vj) = (t.v[i], t.v[j]);
-                    if vi < vj {
-                        continue;
-                    }
-                    let k = t.area * (g[i][0] * g[j][0] + g[i][1] * g[j][1]);
-                    if vi == vj {
-                        diag[vi] += k;
-                    } else {
-                        trip.push(Triplet::new(vi, vj, k));
-                    }
+                    entry[adj.slot(f[i], f[j])] += t.area * (g[i][0] * g[j][0] + g[i][1] * g[j][1]);
                 }
             }
         }
+        let diag: Vec<f64> = (0..n as u32).map(|v| entry[adj.slot(v, v)]).collect();
         let mean = diag.iter().sum::<f64>() / n.max(1) as f64;
         if !(mean.is_finite() && mean > 0.0) {
             return None;
         }
-        for (v, d) in diag.iter().enumerate() {
-            trip.push(Triplet::new(v, v, d + 1e-8 * mean));
+        // The lower triangle, column by column, rows ascending.
+        let (mut col_ptr, mut row_idx, mut val) = (vec![0], Vec::new(), Vec::new());
+        let mut lower = Vec::with_capacity(adj.len().div_ceil(2));
+        for j in 0..n as u32 {
+            for (s, i) in adj.row(j).filter(|&(_, i)| i >= j) {
+                let k = if i == j {
+                    entry[s] + 1e-8 * mean
+                } else {
+                    entry[s]
+                };
+                row_idx.push(i as usize);
+                val.push(k);
+                lower.push((i, j, k));
+            }
+            col_ptr.push(row_idx.len());
         }
-        let k = SparseColMat::<usize, f64>::try_new_from_triplets(n, n, &trip).ok()?;
+        let symbolic = SymbolicSparseColMat::<usize>::new_checked(n, n, col_ptr, None, row_idx);
+        let k = SparseColMat::<usize, f64>::new(symbolic, val);
         let llt = k.sp_cholesky(Side::Lower).ok()?;
-        let lower = trip
-            .iter()
-            .map(|t| (t.row as u32, t.col as u32, t.val))
-            .collect();
         Some(Precond { llt, lower })
     }
 
