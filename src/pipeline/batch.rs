@@ -194,8 +194,9 @@ pub fn in_shard(name: &str, k: u32, n: u32) -> bool {
 /// 25: a boundary touching itself within rounding is invalid; charts with holes past the
 /// split depth are split across a hole instead of falling back. 26: `max_charts` caps the
 /// flattened atlas (charts split for the limits are merged back down to it). 27: the summary's
-/// chart table.
-const OUTPUT_REVISION: u32 = 27;
+/// chart table. 28: LSCM and the refinement's Laplacian summed in another order (UVs differ
+/// in the last bits).
+const OUTPUT_REVISION: u32 = 28;
 
 /// The asset's content key: unfold's version, the run settings, the effective config, the
 /// input's bytes and those of the files a `.gltf` references. `None` if the input cannot be
