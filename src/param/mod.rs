@@ -8,7 +8,8 @@
 //! (`sprawl_pocket`) or is longer than a page would be
 //! wide (`max_chart_length`) is split in two along a short cut
 //! ([`crate::segment::split_chart`]) and its halves are flattened again, up to
-//! [`MAX_SPLIT_DEPTH`] times; a piece still invalid then is split across one of its holes
+//! [`MAX_SPLIT_DEPTH`] times (pieces of a few dozen faces further, see
+//! [`SMALL_SPLIT_FACES`]); a piece still invalid then is split across one of its holes
 //! while it has any (a flat chart's slits close up, see [`crate::cut::across_hole`]), and
 //! else gets the [`convex`] mean-value map, which is bijective by construction. Repair
 //! therefore adds at most a few charts per bad chart (a flat chart with many holes: at most
@@ -72,6 +73,14 @@ const LENGTH_PROGRESS: f64 = 0.9;
 
 /// How many times a chart may be halved before the convex fallback takes over.
 pub const MAX_SPLIT_DEPTH: u32 = 6;
+
+/// A piece of at most this many faces that still needs splitting (its map invalid, or over
+/// the limits) is split on past [`MAX_SPLIT_DEPTH`]: it can add no more charts than it has
+/// faces, and a single triangle always maps isometrically. On a patch crumpled at the
+/// triangle scale (a noisy scan's spike, a pole where a surface pleats) the depth runs out
+/// on pieces of a few dozen faces, which kept maps stretched 1.47 times in L2 (40 faces) or
+/// took the mean-value map at 2.3 with σ1/σ2 at 5 (7 faces).
+const SMALL_SPLIT_FACES: usize = 64;
 
 /// `[param]` settings.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Deserialize, Serialize)]
@@ -591,8 +600,9 @@ pub fn flatten_with(
             let hole_seeds = (r.is_none() && d >= MAX_SPLIT_DEPTH)
                 .then(|| cut::across_hole(surface, topo, &geom.centroid, &ch.face_surface))
                 .flatten();
+            let small = ch.face_surface.len() <= SMALL_SPLIT_FACES;
             let can_split =
-                (d < MAX_SPLIT_DEPTH || hole_seeds.is_some()) && ch.face_surface.len() > 1;
+                (d < MAX_SPLIT_DEPTH || hole_seeds.is_some() || small) && ch.face_surface.len() > 1;
             if can_split || r.is_none() {
                 for &f in &ch.face_surface {
                     repaired_initial[initial.face_chart[f as usize] as usize] = true;

@@ -1153,3 +1153,39 @@ fn the_chart_table_places_every_chart_where_its_uvs_are_and_sums_to_the_atlas_me
         );
     }
 }
+
+/// A sphere whose radius swirls with the longitude, `(23θ + 3φ)`: smooth almost everywhere,
+/// but at the poles the longitude turns a full circle within a ring of triangles, so the
+/// surface pleats at the triangle scale there, as a noisy scan's spike does.
+fn pleated_sphere(n: u32) -> Asset {
+    let mut m = unfold::mesh::primitives::cube_sphere(n, 0.0);
+    for p in &mut m.positions {
+        let (theta, phi) = (p[1].atan2(p[0]), p[2].clamp(-1.0, 1.0).acos());
+        let r = 1.0
+            + 0.05 * (7.0 * theta).sin() * (5.0 * phi).sin()
+            + 0.02 * (23.0 * theta + 3.0 * phi).sin();
+        *p = p.map(|x| x * r);
+    }
+    m.normals = None;
+    asset_of("pleated-sphere.obj", m)
+}
+
+#[test]
+fn small_pieces_of_a_pleated_pole_are_split_until_they_flatten_within_the_limit() {
+    // Six halvings bring the charts at the poles down to a few dozen faces that still
+    // stretch: kept as they were, the worst was stretched 1.058 times here (1.042 at n = 56).
+    // Pieces that small split on.
+    let s = unwrap_with(&pleated_sphere(44), |_| {});
+    assert_eq!(s.fallback_charts, 0);
+    let limit = unfold::param::ParamConfig::default().max_chart_stretch;
+    for (c, row) in s.chart_table.iter().enumerate() {
+        let stretch = row.stretch_l2.expect("every chart has area");
+        assert!(
+            stretch <= limit + 1e-3,
+            "chart {c} ({} faces) stretch {stretch}",
+            row.faces
+        );
+    }
+    // A few charts more than the depth-limited repair made (64; now 65), not slivers.
+    assert!(s.chart_table.len() <= 70, "{} charts", s.chart_table.len());
+}
