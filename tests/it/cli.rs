@@ -92,7 +92,7 @@ fn unwrap_warns_about_what_cleanup_worked_around_and_reports_it() {
             && err.contains("degenerate"),
         "{err}"
     );
-    let torus = Path::new(env!("CARGO_MANIFEST_DIR")).join("samples/torus.obj");
+    let torus = samples_dir().join("torus.obj");
     let (err, n) = run(&torus);
     assert_eq!(n, 0, "{err}");
     assert!(!err.contains("warning:"), "{err}");

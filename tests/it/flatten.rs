@@ -45,7 +45,7 @@ pub fn strip_layout(flat: &Flattened) -> Vec<Vec<[f64; 2]>> {
 #[test]
 fn every_corpus_mesh_and_sample_flattens_without_flips_or_boundary_crossings() {
     let mut paths = all_corpus_meshes();
-    for e in std::fs::read_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join("samples")).unwrap() {
+    for e in std::fs::read_dir(samples_dir()).unwrap() {
         let p = e.unwrap().path();
         if p.extension().is_some_and(|x| x == "obj") {
             paths.push(p);
@@ -552,7 +552,7 @@ fn duplicate_faces_set_aside_on_other_charts_keep_the_atlas_valid() {
     // Faces cleanup sets aside sit on a point of their host; the padding check must see them
     // as part of the host's chart, not as a neighbour closer than the padding.
     let dir = temp_dir("unwrap-duplicates");
-    let torus = Path::new(env!("CARGO_MANIFEST_DIR")).join("samples/torus.obj");
+    let torus = samples_dir().join("torus.obj");
     let text = std::fs::read_to_string(torus).unwrap();
     let faces: Vec<&str> = text.lines().filter(|l| l.starts_with("f ")).collect();
     let extra = [
@@ -908,7 +908,7 @@ fn faces_wound_backwards_are_rewound_and_unwrap_as_the_consistent_mesh_does() {
     // the sample again, and so is the output, byte for byte. Kept as written (orient =
     // "keep"), those faces are charted apart from their neighbours.
     let dir = temp_dir("unwrap-rewound");
-    let torus = Path::new(env!("CARGO_MANIFEST_DIR")).join("samples/torus.obj");
+    let torus = samples_dir().join("torus.obj");
     let text = std::fs::read_to_string(&torus).unwrap();
     let mut k = 0;
     let mixed: String = text

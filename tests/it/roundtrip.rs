@@ -252,7 +252,7 @@ fn new_uvs_become_texcoord_0_and_originals_shift_with_their_materials() {
 #[test]
 fn obj_to_glb_and_back_keeps_corners() {
     let dir = temp_dir("obj-glb");
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("samples/crate.obj");
+    let path = samples_dir().join("crate.obj");
     let a = load(&path);
     for ext in ["glb", "gltf"] {
         let out = dir.join(format!("crate.{ext}"));

@@ -1,7 +1,5 @@
 //! The committed samples match their generator, and each has the topology it is there for.
 
-use std::path::Path;
-
 use crate::common::*;
 use unfold::mesh::{self, OutputMesh, primitives};
 
@@ -18,9 +16,7 @@ fn samples_match_their_generator() {
             Default::default(),
         )
         .unwrap();
-        let committed = Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("samples")
-            .join(s.file);
+        let committed = samples_dir().join(s.file);
         assert!(
             std::fs::read(&committed).unwrap() == std::fs::read(&path).unwrap(),
             "samples/{} drifted from its generator: run `cargo run --release -- samples`",
@@ -31,7 +27,7 @@ fn samples_match_their_generator() {
 
 #[test]
 fn samples_have_the_topology_they_promise() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("samples");
+    let root = samples_dir();
     // (file, components, closed?, boundary loops, genus)
     let expect = [
         ("torus.obj", 1, true, 0, 1),
@@ -69,7 +65,7 @@ fn high_poly_sphere_is_about_100k_closed_faces() {
 
 #[test]
 fn crate_has_hard_edges_welded_into_one_closed_box() {
-    let a = load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("samples/crate.obj"));
+    let a = load(&samples_dir().join("crate.obj"));
     // Box edges carry one vertex per side normal: welding merges them.
     let (s, r, _) = clean_and_build(&a);
     assert!(r.welded_vertices > 0);
