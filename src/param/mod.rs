@@ -1060,6 +1060,52 @@ pub(crate) mod tests {
         (m.positions, m.faces, b)
     }
 
+    /// The refinement lowers the stretch of a strongly curved chart, which LSCM maps far from
+    /// area-preserving. Eq. (9) as it stands rewards growing most of such a map, its area term
+    /// being bounded where triangles grow, and the iterations left charts more stretched than
+    /// they started; taken at the map scaled to the chart's area, it cannot.
+    #[test]
+    fn refinement_lowers_the_stretch_of_charts_lscm_maps_far_from_area_preserving() {
+        // Tubes cut open along their length, narrowing along it (a leg, a horn): a conformal
+        // map's scale changes exponentially along the axis as the radius narrows.
+        for (taper, turn) in [(20.0f64, 0.8f64), (50.0, 0.9), (100.0, 0.6)] {
+            let (pos, faces, b) = grid_surface(32, |u, v| {
+                let r = 1.0 / (1.0 + taper * v * v);
+                let a = u * turn * std::f64::consts::TAU;
+                [r * a.cos(), r * a.sin(), 6.0 * v]
+            });
+            // LSCM's map scaled to the chart's area, as flattening starts the refinement.
+            let mut start = lscm::lscm(&pos, &faces, &b).unwrap();
+            let (a3, auv) = faces.iter().fold((0.0, 0.0), |(a3, auv), f| {
+                let p = f.map(|v| pos[v as usize]);
+                let t = f.map(|v| start[v as usize]);
+                (
+                    a3 + norm(cross(sub(p[1], p[0]), sub(p[2], p[0]))) / 2.0,
+                    auv + validate::orient(t[0], t[1], t[2]) / 2.0,
+                )
+            });
+            let k = (a3 / auv).sqrt();
+            start.iter_mut().for_each(|p| *p = [p[0] * k, p[1] * k]);
+            let before = stretch_and_conformal(&pos, &faces, &start)
+                .stretch_l2
+                .unwrap();
+            for iterations in [5, 10, 20] {
+                let uv = refine::refine(&pos, &faces, &start, 0.98, iterations).unwrap();
+                assert!(validate::check_chart(&faces, &uv, &b).is_valid());
+                let after = stretch_and_conformal(&pos, &faces, &uv).stretch_l2.unwrap();
+                assert!(
+                    after < before,
+                    "taper {taper}, {iterations} iterations: {before} -> {after}"
+                );
+                // And by most of the way, with the iterations flattening spends (1.03-1.51
+                // down to 1.002-1.008 here; 1.36 went to 1.83 in 5 iterations before).
+                if iterations == 20 {
+                    assert!(after - 1.0 < 0.25 * (before - 1.0), "{before} -> {after}");
+                }
+            }
+        }
+    }
+
     #[test]
     fn lscm_unrolls_a_cylinder_patch_isometrically() {
         // Developable: the conformal map is an isometry up to the discretisation of the chords.

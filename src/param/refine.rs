@@ -7,8 +7,9 @@
 //! Jacobian of the inverse map (3D → UV, linear in the UVs) and D = det G:
 //! |f_u + i f_v|² = ((G₂₂ − G₁₁)² + (G₁₂ + G₂₁)²) / D² (zero exactly for similarities) and
 //! det I = det(J)² = 1 / D² (one exactly when area is kept). Each triangle's energy is weighted
-//! by its 3D area; ε trades angle against area preservation. Both terms grow without bound as
-//! D → 0, and the line search never lets any D reach 0: every step is capped at 90% of the
+//! by its 3D area; ε trades angle against area preservation. The sum is taken at the map
+//! scaled to the chart's 3D area (see [`area_scale`]), so no step gains by growing or shrinking
+//! the whole map. Both terms grow without bound as D → 0, and the line search never lets any D reach 0: every step is capped at 90% of the
 //! first step at which some triangle would flip (a quadratic in the step length per
 //! triangle), so the map stays flip-free throughout. L-BFGS gives the directions, with the
 //! chart's Dirichlet Laplacian as its initial inverse Hessian: near a good map the energy
@@ -156,9 +157,10 @@ fn jac(t: &Tri, uv: &[[f64; 2]]) -> [f64; 4] {
     ]
 }
 
-/// Energy of one triangle and, when `grad` is given, its gradient added into it.
-fn tri_energy(t: &Tri, uv: &[[f64; 2]], eps: f64, grad: Option<&mut [[f64; 2]; 3]>) -> f64 {
-    let [p, q, r, s] = jac(t, uv);
+/// Energy of one triangle of the map scaled by `k` and, when `grad` is given, its gradient
+/// (with respect to the unscaled UVs, `k` held fixed) written into it.
+fn tri_energy(t: &Tri, uv: &[[f64; 2]], eps: f64, k: f64, grad: Option<&mut [[f64; 2]; 3]>) -> f64 {
+    let [p, q, r, s] = jac(t, uv).map(|x| k * x);
     let d = p * s - q * r;
     if d <= 0.0 {
         return f64::INFINITY;
@@ -174,10 +176,10 @@ fn tri_energy(t: &Tri, uv: &[[f64; 2]], eps: f64, grad: Option<&mut [[f64; 2]; 3
         let dd = [s, -r, -q, p];
         let dn = [-2.0 * (s - p), 2.0 * (q + r), 2.0 * (q + r), 2.0 * (s - p)];
         let mut de = [0.0; 4];
-        for k in 0..4 {
-            let d_e1 = dn[k] / d2 - 2.0 * n / (d2 * d) * dd[k];
-            let d_e2 = 2.0 * (w - 1.0) * (-2.0 / (d2 * d)) * dd[k];
-            de[k] = t.area * (eps * d_e1 + (1.0 - eps) * d_e2);
+        for i in 0..4 {
+            let d_e1 = dn[i] / d2 - 2.0 * n / (d2 * d) * dd[i];
+            let d_e2 = 2.0 * (w - 1.0) * (-2.0 / (d2 * d)) * dd[i];
+            de[i] = k * t.area * (eps * d_e1 + (1.0 - eps) * d_e2);
         }
         // (p, q) depend on u, (r, s) on v: ∂p/∂u₂ = α, ∂p/∂u₃ = γ, ∂q/∂u₂ = β, ∂q/∂u₃ = δ.
         let m = &t.pinv;
@@ -200,9 +202,33 @@ const PARALLEL_TRIS: usize = 4096;
 /// Triangles per parallel work item: fixed, so the split never depends on the thread count.
 const CHUNK: usize = 1024;
 
+/// Twice the signed UV area of one triangle.
+fn twice_area(t: &Tri, uv: &[[f64; 2]]) -> f64 {
+    let [a, b, c] = t.v.map(|i| uv[i]);
+    (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0])
+}
+
+/// The factor that scales the map to the chart's 3D area (`None` when its UV area is not
+/// positive). Energy and gradient are taken at the map so scaled, which makes the energy
+/// blind to scale: eq. (9)'s area term is bounded (by 1) where a triangle grows and unbounded
+/// where it shrinks, so on a chart whose LSCM map is far from area-preserving, growing most
+/// of the map (and shrinking the rest) lowered the energy while the map got worse by every
+/// measure (a 588-face chart's L2 stretch went from 1.028 to 6.5 in 10 iterations; 19 of 679
+/// corpus and sample charts came out more stretched than they went in).
+fn area_scale(tris: &[Tri], uv: &[[f64; 2]]) -> Option<f64> {
+    let twice_uv: f64 = tris.iter().map(|t| twice_area(t, uv)).sum();
+    let surface: f64 = tris.iter().map(|t| t.area).sum();
+    (twice_uv > 0.0).then(|| (2.0 * surface / twice_uv).sqrt())
+}
+
+/// Eq. (9) summed over the chart, taken at the map scaled to the chart's area
+/// ([`area_scale`]); infinite where a triangle is flipped or the map has no area.
 fn energy(tris: &[Tri], uv: &[[f64; 2]], eps: f64) -> f64 {
+    let Some(k) = area_scale(tris, uv) else {
+        return f64::INFINITY;
+    };
     if tris.len() < PARALLEL_TRIS {
-        return tris.iter().map(|t| tri_energy(t, uv, eps, None)).sum();
+        return tris.iter().map(|t| tri_energy(t, uv, eps, k, None)).sum();
     }
     // Per-triangle terms in parallel, summed in triangle order: the same bits as the serial
     // sum, whatever the thread count.
@@ -212,14 +238,18 @@ fn energy(tris: &[Tri], uv: &[[f64; 2]], eps: f64) -> f64 {
         .zip(tris.par_chunks(CHUNK))
         .for_each(|(out, ts)| {
             for (o, t) in out.iter_mut().zip(ts) {
-                *o = tri_energy(t, uv, eps, None);
+                *o = tri_energy(t, uv, eps, k, None);
             }
         });
     terms.iter().sum()
 }
 
+/// [`energy`] and its gradient, written into `g`.
 fn gradient(tris: &[Tri], uv: &[[f64; 2]], eps: f64, g: &mut [[f64; 2]]) -> f64 {
     g.iter_mut().for_each(|x| *x = [0.0; 2]);
+    let Some(k) = area_scale(tris, uv) else {
+        return f64::INFINITY;
+    };
     let scatter = |g: &mut [[f64; 2]], t: &Tri, corner: &[[f64; 2]; 3]| {
         for (k, &v) in t.v.iter().enumerate() {
             g[v][0] += corner[k][0];
@@ -230,25 +260,48 @@ fn gradient(tris: &[Tri], uv: &[[f64; 2]], eps: f64, g: &mut [[f64; 2]]) -> f64 
     if tris.len() < PARALLEL_TRIS {
         for t in tris {
             let mut corner = [[0.0; 2]; 3];
-            e += tri_energy(t, uv, eps, Some(&mut corner));
+            e += tri_energy(t, uv, eps, k, Some(&mut corner));
             scatter(g, t, &corner);
         }
-        return e;
+    } else {
+        // Each triangle's energy and corner gradients in parallel, then added up in triangle
+        // order: the same sums as the serial loop, whatever the thread count.
+        let mut terms: Vec<(f64, [[f64; 2]; 3])> = vec![(0.0, [[0.0; 2]; 3]); tris.len()];
+        terms
+            .par_chunks_mut(CHUNK)
+            .zip(tris.par_chunks(CHUNK))
+            .for_each(|(out, ts)| {
+                for ((te, corner), t) in out.iter_mut().zip(ts) {
+                    *te = tri_energy(t, uv, eps, k, Some(corner));
+                }
+            });
+        for (t, (te, corner)) in tris.iter().zip(&terms) {
+            e += te;
+            scatter(g, t, corner);
+        }
     }
-    // Each triangle's energy and corner gradients in parallel, then added up in triangle
-    // order: the same sums as the serial loop, whatever the thread count.
-    let mut terms: Vec<(f64, [[f64; 2]; 3])> = vec![(0.0, [[0.0; 2]; 3]); tris.len()];
-    terms
-        .par_chunks_mut(CHUNK)
-        .zip(tris.par_chunks(CHUNK))
-        .for_each(|(out, ts)| {
-            for ((te, corner), t) in out.iter_mut().zip(ts) {
-                *te = tri_energy(t, uv, eps, Some(corner));
-            }
-        });
-    for (t, (te, corner)) in tris.iter().zip(&terms) {
-        e += te;
-        scatter(g, t, corner);
+    // The scale depends on the map too: with h the gradient at k held fixed and A the UV
+    // area, ∇E = h − (h·uv) ∇A / (2A) (A grows as the square of the map, so ∇A·uv = 2A and
+    // ∇E·uv = 0: scaling the map is no direction of descent).
+    let h_uv: f64 = g
+        .iter()
+        .zip(uv)
+        .map(|(a, b)| a[0] * b[0] + a[1] * b[1])
+        .sum();
+    let twice_uv: f64 = tris.iter().map(|t| twice_area(t, uv)).sum();
+    let c = h_uv / (2.0 * twice_uv);
+    for t in tris {
+        let [a, b, d] = t.v.map(|i| uv[i]);
+        // ∂(2A)/∂ corner i = (y_{i+1} − y_{i+2}, x_{i+2} − x_{i+1}).
+        let da = [
+            [b[1] - d[1], d[0] - b[0]],
+            [d[1] - a[1], a[0] - d[0]],
+            [a[1] - b[1], b[0] - a[0]],
+        ];
+        for (corner, &v) in da.iter().zip(&t.v) {
+            g[v][0] -= c * corner[0];
+            g[v][1] -= c * corner[1];
+        }
     }
     e
 }
