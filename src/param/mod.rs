@@ -116,7 +116,8 @@ pub struct ParamConfig {
     /// ε of the distortion energy (eq. 9 of the seed paper): 1 weighs only angle
     /// preservation, 0 only area preservation.
     pub angle_area_weight: f64,
-    /// L-BFGS iterations of the distortion-energy refinement per chart; 0 keeps the LSCM map.
+    /// L-BFGS iterations of the distortion-energy refinement per chart (up to 4 times as many
+    /// while each still lowers the energy by over 1 %); 0 keeps the LSCM map.
     pub refine_iterations: u32,
     /// Once repair is done, a chart smaller than this fraction of the surface's area is merged
     /// into the neighbour it shares the longest border with, when the union's map is valid,
@@ -1104,6 +1105,36 @@ pub(crate) mod tests {
                 }
             }
         }
+    }
+
+    /// A large curved patch (a terrain tile) that LSCM maps far from area-preserving is
+    /// refined close to where the refinement converges: 20 iterations (taken on while they
+    /// are fast) leave at most three times the stretch excess 400 do (LSCM: 50 times; 20
+    /// iterations without going on: 6.8 times).
+    #[test]
+    fn refinement_goes_on_while_a_patch_is_far_from_converged() {
+        let (pos, faces, b) = grid_surface(80, |u, v| {
+            let (x, y) = (10.0 * u, 10.0 * v);
+            let z = 0.6 * (0.9 * x).sin() * (0.7 * y).cos()
+                + 0.25 * (2.3 * x + 1.1 * y).sin()
+                + 0.08 * (7.1 * x).sin() * (6.3 * y).sin();
+            [x, y, z]
+        });
+        let start = lscm::lscm(&pos, &faces, &b).unwrap();
+        let excess = |iterations| {
+            let uv = refine::refine(&pos, &faces, &start, 0.98, iterations).unwrap();
+            assert!(validate::check_chart(&faces, &uv, &b).is_valid());
+            stretch_and_conformal(&pos, &faces, &uv).stretch_l2.unwrap() - 1.0
+        };
+        let lscm_excess = stretch_and_conformal(&pos, &faces, &start)
+            .stretch_l2
+            .unwrap()
+            - 1.0;
+        let (few, converged) = (excess(20), excess(400));
+        assert!(
+            few <= 3.0 * converged,
+            "{few} vs {converged} (LSCM {lscm_excess})"
+        );
     }
 
     #[test]

@@ -338,8 +338,9 @@ fn max_step(tris: &[Tri], uv: &[[f64; 2]], dir: &[[f64; 2]]) -> f64 {
     best
 }
 
-/// Minimises eq. (9) from `uv` (which must be flip-free and counter-clockwise) for at most
-/// `iterations` L-BFGS steps; returns the refined UVs, never worse in energy than the start.
+/// Minimises eq. (9) from `uv` (which must be flip-free and counter-clockwise) for
+/// `iterations` L-BFGS steps, more while they are fast (see [`EXTEND`]); returns the refined
+/// UVs, never worse in energy than the start.
 pub fn refine(
     positions: &[[f64; 3]],
     faces: &[[u32; 3]],
@@ -389,6 +390,18 @@ type Pair = (Vec<[f64; 2]>, Vec<[f64; 2]>, f64);
 /// of conformal, areas within 1e-6 of their 3D size.
 const NEGLIGIBLE: f64 = 1e-12;
 
+/// An iteration that lowers the energy by more than this share is fast: the refinement goes
+/// on past its iterations while they are, up to [`EXTEND`] times as many.
+const FAST: f64 = 0.01;
+
+/// How many times its iterations a refinement may run while they are fast. A chart LSCM
+/// leaves far from area-preserving (a large curved patch: a terrain, a scan's side) is still
+/// losing a tenth of its energy per iteration after 20, where the corpus's charts have long
+/// converged: a 45k-face terrain tile's map has L2 stretch 1.066 after 20 iterations and 1.004
+/// after 60, so it was split into 6 charts; taken on while fast, it stays whole at 1.005
+/// (utilization 0.72 -> 0.82).
+const EXTEND: u32 = 4;
+
 fn lbfgs<'p>(
     tris: &[Tri],
     precond: impl Fn() -> Option<&'p Precond>,
@@ -427,7 +440,9 @@ fn lbfgs<'p>(
             .sum::<f64>()
     };
     let f0 = fx;
-    for _ in 0..iterations {
+    let mut done = 0u32;
+    while done < iterations.saturating_mul(EXTEND) {
+        done += 1;
         // Two-loop recursion for the L-BFGS direction.
         q.clone_from(&g);
         let k = hist.len();
@@ -523,8 +538,9 @@ fn lbfgs<'p>(
         }
         std::mem::swap(&mut x, &mut trial);
         std::mem::swap(&mut g, &mut gn);
+        let slow = fx - fn_ < FAST * fx;
         fx = fn_;
-        if converged {
+        if converged || (done >= iterations && slow) {
             break;
         }
     }

@@ -196,8 +196,9 @@ pub fn in_shard(name: &str, k: u32, n: u32) -> bool {
 /// flattened atlas (charts split for the limits are merged back down to it). 27: the summary's
 /// chart table. 28: LSCM and the refinement's Laplacian summed in another order (UVs differ
 /// in the last bits). 29: pieces of up to 64 faces are split past the split depth. 30: the
-/// refinement's energy is taken at the map scaled to the chart's area.
-const OUTPUT_REVISION: u32 = 30;
+/// refinement's energy is taken at the map scaled to the chart's area. 31: the refinement goes
+/// on while its iterations are fast.
+const OUTPUT_REVISION: u32 = 31;
 
 /// The asset's content key: unfold's version, the run settings, the effective config, the
 /// input's bytes and those of the files a `.gltf` references. `None` if the input cannot be
