@@ -848,6 +848,14 @@ fn merge_charts(
             }
         }
     }
+    // The charts each chart shares a border with: the pairs of `shared` it is in, so a merge
+    // visits its two charts' borders, not every border (with thousands of charts, a scene
+    // of small parts, the scan made merging quadratic: 16k charts took 9 s).
+    let mut neighbours: Vec<Vec<u32>> = vec![Vec::new(); nc];
+    for &(a, b) in shared.keys() {
+        neighbours[a as usize].push(b);
+        neighbours[b as usize].push(a);
+    }
     let mut normal_sum: Vec<[f64; 3]> = members.iter().map(|fs| geom.normal_sum(fs)).collect();
     let mut parent: Vec<u32> = (0..nc as u32).collect();
     let find = |parent: &Vec<u32>, mut x: u32| {
@@ -931,15 +939,20 @@ fn merge_charts(
         parent[b as usize] = a;
         alive -= 1;
         // Move b's borders to a.
-        for key in borders_of(&shared, b) {
+        for key in borders_of(&neighbours, b) {
             let Some(val) = shared.remove(&key) else {
                 continue;
             };
             let other = if key.0 == b { key.1 } else { key.0 };
+            neighbours[other as usize].retain(|&x| x != b);
             if other == a {
                 continue;
             }
             let nk = (a.min(other), a.max(other));
+            if !shared.contains_key(&nk) {
+                neighbours[a as usize].push(other);
+                neighbours[other as usize].push(a);
+            }
             let e = shared.entry(nk).or_insert((0.0, false));
             e.0 += val.0;
             e.1 |= val.1;
@@ -949,7 +962,8 @@ fn merge_charts(
             }
         }
         // a's other borders changed score (its perimeter changed): re-push them.
-        for nk in borders_of(&shared, a) {
+        neighbours[b as usize].clear();
+        for nk in borders_of(&neighbours, a) {
             let e = shared[&nk];
             if !e.1 {
                 let s = border_score(e.0, &perimeter, nk);
@@ -968,11 +982,10 @@ fn border_score(len: f64, perimeter: &[f64], (a, b): (u32, u32)) -> f64 {
 }
 
 /// The chart pairs (sorted, so merging is deterministic) that involve chart `c`.
-fn borders_of(shared: &crate::hash::FastMap<(u32, u32), (f64, bool)>, c: u32) -> Vec<(u32, u32)> {
-    let mut v: Vec<(u32, u32)> = shared
-        .keys()
-        .filter(|&&(x, y)| x == c || y == c)
-        .copied()
+fn borders_of(neighbours: &[Vec<u32>], c: u32) -> Vec<(u32, u32)> {
+    let mut v: Vec<(u32, u32)> = neighbours[c as usize]
+        .iter()
+        .map(|&o| (c.min(o), c.max(o)))
         .collect();
     v.sort_unstable();
     v
