@@ -1,4 +1,5 @@
-//! Packing 1000 charts into a 2048² atlas: `cargo bench --bench pack`.
+//! Packing 1000 charts into a 2048² atlas, and 8000 small ones into 1024²:
+//! `cargo bench --bench pack`.
 //!
 //! The charts are star-shaped polygons (concave, like real charts) and rectangles of random
 //! sizes over two orders of magnitude of area, so the packer does both hole filling and the
@@ -62,4 +63,22 @@ fn pack_1000_charts_2048(b: divan::Bencher) {
         ..PackConfig::default()
     };
     b.bench(|| pack(&shapes, &cfg).expect("1000 charts fit 2048²"));
+}
+
+/// Many small charts on a small page (a scene of small parts): 8000 of the same shapes at
+/// 1024², a few dozen texels each, where the searches are short and waking threads for them
+/// cost more than they did.
+#[divan::bench(sample_count = 3)]
+fn pack_8000_small_charts_1024(b: divan::Bencher) {
+    let owned = charts(8000);
+    let shapes: Vec<ChartShape> = owned
+        .iter()
+        .map(|(uv, faces, boundary)| ChartShape {
+            uv,
+            faces,
+            boundary,
+            density: 1.0,
+        })
+        .collect();
+    b.bench(|| pack(&shapes, &PackConfig::default()).expect("8000 charts fit 1024²"));
 }

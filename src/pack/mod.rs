@@ -344,6 +344,16 @@ fn area(shape: &ChartShape) -> f64 {
         * shape.density
 }
 
+/// A chart's turns are searched on one thread when all its footprints have fewer texel cells
+/// than this and the page's searches have tried fewer than [`PARALLEL_WORK`] places per chart
+/// so far. Measured on 8000 separate boxes (16k charts of a few dozen texels): pack stage
+/// 7.1 -> 4.9 s; DamagedHelmet (874 charts, long searches on a crowded page) unchanged at
+/// 1.9 s, where a rule on size alone took 2.5 s.
+const PARALLEL_CELLS: usize = 1024;
+
+/// See [`PARALLEL_CELLS`].
+const PARALLEL_WORK: u64 = 64;
+
 /// A chart placed: its orientation and origin on a page.
 #[derive(Debug, Clone, Copy)]
 struct Spot {
@@ -367,23 +377,29 @@ fn best_spot(
     squares: &FastMap<i32, Squares>,
 ) -> Option<(i32, i32, usize)> {
     let bottom = std::sync::atomic::AtomicI32::new(i32::MAX);
-    turns
-        .par_iter()
-        .enumerate()
-        .filter_map(|(k, o)| {
-            let after = tried.get(&o.test).copied();
-            // Cores are used only where the page keeps squares for them (a crowded page).
-            let core = (!squares.is_empty())
-                .then(|| o.core())
-                .flatten()
-                .and_then(|[x, y, side]| squares.get(&side).map(|squares| Core { x, y, squares }));
-            let (x, y) = page.find_with(&o.test, step, &bottom, after, core)?;
-            let b = y + o.test.y0;
-            bottom.fetch_min(b, std::sync::atomic::Ordering::Relaxed);
-            Some((b, x, y, k))
-        })
-        .min()
-        .map(|(_, x, y, k)| (x, y, k))
+    let search = |(k, o): (usize, &Oriented)| {
+        let after = tried.get(&o.test).copied();
+        // Cores are used only where the page keeps squares for them (a crowded page).
+        let core = (!squares.is_empty())
+            .then(|| o.core())
+            .flatten()
+            .and_then(|[x, y, side]| squares.get(&side).map(|squares| Core { x, y, squares }));
+        let (x, y) = page.find_with(&o.test, step, &bottom, after, core)?;
+        let b = y + o.test.y0;
+        bottom.fetch_min(b, std::sync::atomic::Ordering::Relaxed);
+        Some((b, x, y, k))
+    };
+    // The same place either way (the shared bottom only prunes places above the lowest found).
+    // A small chart's searches on a page where searches are short do not pay for waking the
+    // other threads, which cost a scene of 16k small charts more than the searches did.
+    let best = if page.work_per_chart() < PARALLEL_WORK
+        && turns.iter().all(|o| o.cells() < PARALLEL_CELLS)
+    {
+        turns.iter().enumerate().filter_map(search).min()
+    } else {
+        turns.par_iter().enumerate().filter_map(search).min()
+    };
+    best.map(|(_, x, y, k)| (x, y, k))
 }
 
 /// The first of `pages` from `first` on which one of `turns` fits: the page, the place and

@@ -71,6 +71,8 @@ pub(crate) struct Page {
     /// which decides whether cores pay (it varies with the timing of parallel searches, the
     /// places found do not).
     work: std::sync::atomic::AtomicU64,
+    /// Footprints inserted.
+    placed: u32,
 }
 
 impl Clone for Page {
@@ -82,6 +84,7 @@ impl Clone for Page {
             gap: self.gap.clone(),
             floor: self.floor,
             work: self.work().into(),
+            placed: self.placed,
         }
     }
 }
@@ -90,6 +93,11 @@ impl Page {
     /// Candidate places tried on this page so far.
     pub fn work(&self) -> u64 {
         self.work.load(Ordering::Relaxed)
+    }
+
+    /// Candidate places a search here has tried on average (0 before the first footprint).
+    pub fn work_per_chart(&self) -> u64 {
+        self.work() / u64::from(self.placed.max(1))
     }
 
     pub fn new(n: u32) -> Page {
@@ -101,6 +109,7 @@ impl Page {
             gap: vec![n as i32; n as usize],
             floor: 0,
             work: 0.into(),
+            placed: 0,
         }
     }
 
@@ -169,6 +178,7 @@ impl Page {
 
     /// Marks `runs` placed with its local origin at `(x, y)`.
     pub fn insert(&mut self, runs: &Runs, x: i32, y: i32) {
+        self.placed += 1;
         for (k, row) in runs.rows.iter().enumerate() {
             for &(a, b) in row {
                 self.take(y + runs.y0 + k as i32, x + a, x + b);
