@@ -14,7 +14,7 @@
 use std::collections::VecDeque;
 
 use super::FaceGeom;
-use crate::geom::{add_scaled, dot, norm};
+use crate::geom::{dot, norm};
 use crate::mesh::topology::NONE;
 
 /// Rings of faces on each side of a border that may change chart: deep enough for the
@@ -42,7 +42,7 @@ pub(crate) fn straighten_borders(
     scope: &[u32],
     only: Option<(u32, u32)>,
 ) {
-    let (mut normal_sum, mut count) = super::chart_normal_sums(geom, face_chart);
+    let mut sums = super::ChartSums::new(geom, face_chart, scope);
     // Border faces per chart pair.
     let mut borders: crate::hash::FastMap<(u32, u32), Vec<u32>> = Default::default();
     for &f in scope {
@@ -69,7 +69,7 @@ pub(crate) fn straighten_borders(
     for ((a, b), mut seeds) in pairs {
         seeds.sort_unstable();
         seeds.dedup();
-        let Some(next) = band.min_cut(geom, twin, face_chart, (a, b), &seeds, cos_max, &normal_sum)
+        let Some(next) = band.min_cut(geom, twin, face_chart, (a, b), &seeds, cos_max, &sums)
         else {
             continue;
         };
@@ -84,10 +84,12 @@ pub(crate) fn straighten_borders(
                 .count()
         };
         let (to_a, to_b) = (moved_to(a), moved_to(b));
-        let (na, nb) = (
-            count[a as usize] + to_a - to_b,
-            count[b as usize] + to_b - to_a,
-        );
+        // Both charts of a border are the scope's (their border faces are in it); a scope
+        // holds them whole (see `ChartSums`).
+        let (Some(ca), Some(cb)) = (sums.count(a), sums.count(b)) else {
+            continue;
+        };
+        let (na, nb) = (ca + to_a - to_b, cb + to_b - to_a);
         if !visits.stays_whole(twin, face_chart, &band, a, na)
             || !visits.stays_whole(twin, face_chart, &band, b, nb)
         {
@@ -96,13 +98,9 @@ pub(crate) fn straighten_borders(
             }
             continue;
         }
-        count[a as usize] = na;
-        count[b as usize] = nb;
         for ((&f, &n), &o) in band.faces.iter().zip(&next).zip(&old) {
             if n != o {
-                let f = f as usize;
-                add_scaled(&mut normal_sum[o as usize], geom.normal[f], -geom.area[f]);
-                add_scaled(&mut normal_sum[n as usize], geom.normal[f], geom.area[f]);
+                sums.moved(geom, f as usize, o, n);
             }
         }
     }
@@ -243,7 +241,7 @@ impl Band {
         (a, b): (u32, u32),
         seeds: &[u32],
         cos_max: f64,
-        normal_sum: &[[f64; 3]],
+        sums: &super::ChartSums,
     ) -> Option<Vec<u32>> {
         let label = |f: u32| face_chart[f as usize];
         self.faces.clear();
@@ -302,10 +300,11 @@ impl Band {
         for (i, &f) in self.faces.iter().enumerate() {
             let c = label(f);
             let other = if c == a { b } else { a };
-            let ns = normal_sum[other as usize];
-            let l = norm(ns);
-            let fits_other =
-                cos_max <= -1.0 || (l > 0.0 && dot(geom.normal[f as usize], ns) / l >= cos_max);
+            let fits_other = cos_max <= -1.0
+                || sums.normal(other).is_some_and(|ns| {
+                    let l = norm(ns);
+                    l > 0.0 && dot(geom.normal[f as usize], ns) / l >= cos_max
+                });
             let mut tied = self.ring[i] == if c == a { deep_a } else { deep_b } || !fits_other;
             for k in 0..3 {
                 let h = (f * 3 + k) as usize;

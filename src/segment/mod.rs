@@ -678,20 +678,48 @@ const SMALL_CHART_SHARE: f64 = 0.002;
 /// beyond the growth cone, but never folded over, so the chart still projects without flips.
 const SMALL_CHART_COS: f64 = 0.087_155_742_747_658_17;
 
-/// Area-weighted normal sum and face count per chart, which border moves keep up to date.
-fn chart_normal_sums(geom: &FaceGeom, face_chart: &[u32]) -> (Vec<[f64; 3]>, Vec<usize>) {
-    let nc = face_chart
-        .iter()
-        .map(|&c| c as usize + 1)
-        .max()
-        .unwrap_or(0);
-    let mut normal_sum = vec![[0.0f64; 3]; nc];
-    let mut count = vec![0usize; nc];
-    for (f, &c) in face_chart.iter().enumerate() {
-        add_scaled(&mut normal_sum[c as usize], geom.normal[f], geom.area[f]);
-        count[c as usize] += 1;
+/// Area-weighted normal sum and face count of each chart of a scope's faces, which border
+/// moves keep up to date. Summed over the scope alone: whole for every chart the scope holds
+/// all of (every chart when it is the surface, the two halves of a split), while a chart
+/// outside it has no entry. Summing the whole surface for every split made repairing a
+/// scene of thousands of small parts quadratic (1500 spheres, 384k faces: an eighth of the
+/// run in these sums).
+pub(crate) struct ChartSums(crate::hash::FastMap<u32, ([f64; 3], usize)>);
+
+impl ChartSums {
+    pub(crate) fn new(geom: &FaceGeom, face_chart: &[u32], scope: &[u32]) -> ChartSums {
+        let mut sums: crate::hash::FastMap<u32, ([f64; 3], usize)> = Default::default();
+        for &f in scope {
+            let e = sums.entry(face_chart[f as usize]).or_insert(([0.0; 3], 0));
+            add_scaled(&mut e.0, geom.normal[f as usize], geom.area[f as usize]);
+            e.1 += 1;
+        }
+        ChartSums(sums)
     }
-    (normal_sum, count)
+
+    /// Chart `c`'s normal sum (`None` outside the scope).
+    pub(crate) fn normal(&self, c: u32) -> Option<[f64; 3]> {
+        self.0.get(&c).map(|e| e.0)
+    }
+
+    /// Chart `c`'s face count (`None` outside the scope).
+    pub(crate) fn count(&self, c: u32) -> Option<usize> {
+        self.0.get(&c).map(|e| e.1)
+    }
+
+    /// Face `f` moved from chart `from` to chart `to`.
+    pub(crate) fn moved(&mut self, geom: &FaceGeom, f: usize, from: u32, to: u32) {
+        for (c, sign) in [(from, -1.0), (to, 1.0)] {
+            if let Some(e) = self.0.get_mut(&c) {
+                add_scaled(&mut e.0, geom.normal[f], sign * geom.area[f]);
+                if sign > 0.0 {
+                    e.1 += 1;
+                } else {
+                    e.1 -= 1;
+                }
+            }
+        }
+    }
 }
 
 /// Straightens chart borders: a face with two of its edges on one neighbouring chart's border
@@ -706,13 +734,14 @@ fn smooth_borders(
     cos_max: f64,
     candidates: &[u32],
 ) {
-    let (mut normal_sum, mut count) = chart_normal_sums(geom, face_chart);
+    let mut sums = ChartSums::new(geom, face_chart, candidates);
     for _pass in 0..8 {
         let mut moved = false;
         for &f in candidates {
             let f = f as usize;
             let own = face_chart[f];
-            if count[own as usize] <= 1 {
+            // A chart outside the candidates' took this face earlier: it has more.
+            if sums.count(own).is_some_and(|n| n <= 1) {
                 continue;
             }
             let mut other = NONE;
@@ -738,20 +767,20 @@ fn smooth_borders(
             if other == NONE || n_other < 2 || blocked {
                 continue;
             }
-            let n = normal_sum[other as usize];
-            let l = norm(n);
-            if l == 0.0 || dot(geom.normal[f], n) / l < cos_max {
+            // A chart outside the candidates' (whose sum is not kept) takes the face only
+            // without a cone to fit.
+            let fits = match sums.normal(other) {
+                Some(n) => {
+                    let l = norm(n);
+                    l != 0.0 && dot(geom.normal[f], n) / l >= cos_max
+                }
+                None => cos_max <= -1.0,
+            };
+            if !fits {
                 continue;
             }
             face_chart[f] = other;
-            add_scaled(&mut normal_sum[own as usize], geom.normal[f], -geom.area[f]);
-            add_scaled(
-                &mut normal_sum[other as usize],
-                geom.normal[f],
-                geom.area[f],
-            );
-            count[own as usize] -= 1;
-            count[other as usize] += 1;
+            sums.moved(geom, f, own, other);
             moved = true;
         }
         if !moved {
