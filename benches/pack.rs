@@ -46,10 +46,9 @@ fn charts(n: usize) -> Vec<Owned> {
         .collect()
 }
 
-#[divan::bench(sample_count = 5)]
-fn pack_1000_charts_2048(b: divan::Bencher) {
-    let owned = charts(1000);
-    let shapes: Vec<ChartShape> = owned
+/// The packer's view of owned charts, at density 1.
+fn shapes(owned: &[Owned]) -> Vec<ChartShape<'_>> {
+    owned
         .iter()
         .map(|(uv, faces, boundary)| ChartShape {
             uv,
@@ -57,7 +56,13 @@ fn pack_1000_charts_2048(b: divan::Bencher) {
             boundary,
             density: 1.0,
         })
-        .collect();
+        .collect()
+}
+
+#[divan::bench(sample_count = 5)]
+fn pack_1000_charts_2048(b: divan::Bencher) {
+    let owned = charts(1000);
+    let shapes = shapes(&owned);
     let cfg = PackConfig {
         resolution: 2048,
         ..PackConfig::default()
@@ -71,14 +76,6 @@ fn pack_1000_charts_2048(b: divan::Bencher) {
 #[divan::bench(sample_count = 3)]
 fn pack_8000_small_charts_1024(b: divan::Bencher) {
     let owned = charts(8000);
-    let shapes: Vec<ChartShape> = owned
-        .iter()
-        .map(|(uv, faces, boundary)| ChartShape {
-            uv,
-            faces,
-            boundary,
-            density: 1.0,
-        })
-        .collect();
+    let shapes = shapes(&owned);
     b.bench(|| pack(&shapes, &PackConfig::default()).expect("8000 charts fit 1024²"));
 }
