@@ -95,7 +95,7 @@ impl Page {
         self.work.load(Ordering::Relaxed)
     }
 
-    /// Candidate places a search here has tried on average (0 before the first footprint).
+    /// Candidate places tried per footprint inserted (all of them before the first).
     pub fn work_per_chart(&self) -> u64 {
         self.work() / u64::from(self.placed.max(1))
     }

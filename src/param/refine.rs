@@ -8,10 +8,11 @@
 //! |f_u + i f_v|² = ((G₂₂ − G₁₁)² + (G₁₂ + G₂₁)²) / D² (zero exactly for similarities) and
 //! det I = det(J)² = 1 / D² (one exactly when area is kept). Each triangle's energy is weighted
 //! by its 3D area; ε trades angle against area preservation. The sum is taken at the map
-//! scaled to the chart's 3D area (see [`area_scale`]), so no step gains by growing or shrinking
-//! the whole map. Both terms grow without bound as D → 0, and the line search never lets any D reach 0: every step is capped at 90% of the
-//! first step at which some triangle would flip (a quadratic in the step length per
-//! triangle), so the map stays flip-free throughout. L-BFGS gives the directions, with the
+//! scaled to the chart's 3D area (see [`area_scale`]), so no step gains by growing or
+//! shrinking the whole map. Both terms grow without bound as D → 0, and the line search never
+//! lets any D reach 0: every step is capped at 90% of the first step at which some triangle
+//! would flip (a quadratic in the step length per triangle), so the map stays flip-free
+//! throughout. L-BFGS gives the directions, with the
 //! chart's Dirichlet Laplacian as its initial inverse Hessian: near a good map the energy
 //! curves like a Laplacian, so the preconditioned iteration moves the whole chart at once
 //! instead of diffusing a correction a ring of triangles per step, and converges in a fraction
