@@ -346,7 +346,7 @@ pub fn overlapping_pairs(tris: &[[[f64; 2]; 3]]) -> usize {
         .map(|t| {
             let runs = crate::pack::raster::rasterize(std::iter::once(t.map(to_grid)), 0.0);
             let mut out = Vec::new();
-            for (k, row) in runs.rows.iter().enumerate() {
+            for (k, row) in runs.rows().enumerate() {
                 let y = runs.y0 + k as i32;
                 if y < 0 || y >= side as i32 {
                     continue;
@@ -572,7 +572,7 @@ pub fn atlas_raster(
 /// Calls `visit` with the index (from `base`, rows of `n`) of every texel of `runs` inside the
 /// `n`×`n` page.
 fn for_texels(runs: &crate::pack::raster::Runs, n: i64, base: usize, mut visit: impl FnMut(usize)) {
-    for (k, row) in runs.rows.iter().enumerate() {
+    for (k, row) in runs.rows().enumerate() {
         let y = runs.y0 as i64 + k as i64;
         if !(0..n).contains(&y) {
             continue;

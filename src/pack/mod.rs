@@ -225,7 +225,7 @@ impl Oriented {
 
     /// Cells of the footprint's box.
     fn cells(&self) -> usize {
-        (self.test.max_x() - self.test.min_x()).max(0) as usize * self.test.rows.len()
+        (self.test.max_x() - self.test.min_x()).max(0) as usize * self.test.height()
     }
 
     fn core(&self) -> Option<[i32; 3]> {
@@ -680,7 +680,7 @@ pub fn pack(charts: &[ChartShape], cfg: &PackConfig) -> Result<Atlas, PackError>
                 Ok(r) => (s, r),
                 Err(c) => {
                     let o = orient(&charts[c], turns[c][0], s, cfg);
-                    let (w, h) = (o.test.max_x() - o.test.min_x(), o.test.rows.len() as i32);
+                    let (w, h) = (o.test.max_x() - o.test.min_x(), o.test.height() as i32);
                     return Err(if w > n as i32 || h > n as i32 {
                         PackError::ChartTooLarge {
                             chart: c,
@@ -1331,7 +1331,7 @@ pub(crate) mod tests {
                 .map(|f| f.map(|v| uv[v as usize].map(|x| x * 128.0)))
                 .collect();
             let fp = raster::rasterize(t.into_iter(), raster::REACH);
-            for (k, row) in fp.rows.iter().enumerate() {
+            for (k, row) in fp.rows().enumerate() {
                 for &(a, b) in row {
                     for x in a..b {
                         let block = ((fp.y0 + k as i32) / 4 * 32 + x / 4) as usize;

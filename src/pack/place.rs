@@ -179,7 +179,7 @@ impl Page {
     /// Marks `runs` placed with its local origin at `(x, y)`.
     pub fn insert(&mut self, runs: &Runs, x: i32, y: i32) {
         self.placed += 1;
-        for (k, row) in runs.rows.iter().enumerate() {
+        for (k, row) in runs.rows().enumerate() {
             for &(a, b) in row {
                 self.take(y + runs.y0 + k as i32, x + a, x + b);
             }
@@ -264,7 +264,7 @@ impl Page {
         core: Option<Core>,
     ) -> Option<(i32, i32)> {
         let (min_x, max_x) = (runs.min_x(), runs.max_x());
-        if runs.rows.is_empty() || max_x - min_x > self.n || runs.rows.len() as i32 > self.n {
+        if runs.height() == 0 || max_x - min_x > self.n || runs.height() as i32 > self.n {
             return None;
         }
         let up =
@@ -276,8 +276,7 @@ impl Page {
         let limit = || y_hi.min(bottom.load(Ordering::Relaxed).saturating_sub(runs.y0));
         // Chart rows by their longest run, longest first: the cheap gap test fails fastest there.
         let mut widest: Vec<(i32, i32)> = runs
-            .rows
-            .iter()
+            .rows()
             .enumerate()
             .map(|(k, r)| (r.iter().map(|&(a, b)| b - a).max().unwrap_or(0), k as i32))
             .filter(|&(l, _)| l > 0)
@@ -299,8 +298,8 @@ impl Page {
         // (A short footprint's rows are few to test: it does without.)
         let widest_run = widest.first().map_or(0, |w| w.0);
         let base_lo = y + runs.y0;
-        let window_min = if runs.rows.len() >= TALL {
-            sliding_min(&self.gap, base_lo, runs.rows.len())
+        let window_min = if runs.height() >= TALL {
+            sliding_min(&self.gap, base_lo, runs.height())
         } else {
             Vec::new()
         };
@@ -332,7 +331,7 @@ impl Page {
                     let h = (i + hot) % widest.len();
                     let k = widest[h].1 as usize;
                     let yy = y + runs.y0 + k as i32;
-                    for &(a, b) in &runs.rows[k] {
+                    for &(a, b) in runs.row(k) {
                         if let Some(c) = self.last_taken(yy, x + a, x + b) {
                             hot = h;
                             // Next place this run fits in its own row; none: next y.
@@ -452,14 +451,14 @@ impl Squares {
         let x0 = x + lo - s + 1;
         let width = (hi - lo + s - 1) as usize;
         let mw = width.div_ceil(64);
-        let h = runs.rows.len();
+        let h = runs.height();
         let rows = h + s as usize - 1;
         let mut mask = std::mem::take(&mut self.mask);
         mask.clear();
         mask.resize(mw * rows, 0);
         // Row r of `mask` is anchor row y + runs.y0 - s + 1 + r; footprint row k widened
         // leftwards lands on rows k ..= k + s - 1.
-        for (k, row) in runs.rows.iter().enumerate() {
+        for (k, row) in runs.rows().enumerate() {
             for &(a, b) in row {
                 let at = &mut mask[k * mw..(k + 1) * mw];
                 super::raster::set_range(at, (a - lo) as usize, (b - lo + s - 1) as usize);
@@ -572,10 +571,7 @@ mod tests {
         for _ in 0..40 {
             let (x, y) = ((r() * 44.0) as i32, (r() * 44.0) as i32);
             let (w, h) = (1 + (r() * 4.0) as i32, 1 + (r() * 4.0) as i32);
-            let block = Runs {
-                y0: 0,
-                rows: vec![vec![(0, w)]; h as usize],
-            };
+            let block = Runs::from_rows(0, vec![vec![(0, w)]; h as usize]);
             page.insert(&block, x.min(48 - w), y.min(48 - h));
         }
         let l = rasterize(
@@ -614,10 +610,7 @@ mod tests {
                 (r() * (n as i32 - w) as f64) as i32,
                 (r() * (n as i32 - h) as f64) as i32,
             );
-            let block = Runs {
-                y0: 0,
-                rows: vec![vec![(0, w)]; h as usize],
-            };
+            let block = Runs::from_rows(0, vec![vec![(0, w)]; h as usize]);
             page.insert(&block, x, y);
             blocks.push((block, x, y));
         }
@@ -707,7 +700,7 @@ mod tests {
         let (mut page, _) = cluttered(n as u32, 150, 5);
         let mut r = crate::pack::tests::rng(8);
         let fits = |page: &Page, f: &Runs, x: i32, y: i32| {
-            f.rows.iter().enumerate().all(|(k, row)| {
+            f.rows().enumerate().all(|(k, row)| {
                 let yy = y + f.y0 + k as i32;
                 row.iter().all(|&(a, b)| {
                     (0..n).contains(&yy)
@@ -725,7 +718,7 @@ mod tests {
                 [[0.01, 0.01], [w * r(), h * r()], [0.01, h]],
             ];
             let f = rasterize(t.into_iter(), 0.0);
-            assert!(f.rows.len() >= TALL);
+            assert!(f.height() >= TALL);
             let brute = (-f.y0..n)
                 .flat_map(|y| (-f.min_x()..n).map(move |x| (x, y)))
                 .find(|&(x, y)| fits(&page, &f, x, y));
@@ -754,17 +747,11 @@ mod tests {
     #[test]
     fn full_page_refuses() {
         let mut page = Page::new(8);
-        let all = Runs {
-            y0: 0,
-            rows: vec![vec![(0, 8)]; 8],
-        };
+        let all = Runs::from_rows(0, vec![vec![(0, 8)]; 8]);
         assert_eq!(page.find(&all, 1), Some((0, 0)));
         page.insert(&all, 0, 0);
         assert_eq!(page.find(&all, 1), None);
-        let one = Runs {
-            y0: 0,
-            rows: vec![vec![(0, 1)]],
-        };
+        let one = Runs::from_rows(0, vec![vec![(0, 1)]]);
         assert_eq!(page.find(&one, 1), None);
     }
 }

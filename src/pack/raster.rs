@@ -14,20 +14,71 @@ pub(crate) const REACH: f64 = 0.5;
 pub(crate) const GROW: f64 = REACH + 1e-3;
 
 /// Rows of half-open texel runs `[start, end)`, in a chart-local frame whose row 0 is
-/// `y0` (rows may start below zero once dilated).
-#[derive(Debug, Clone, Default, PartialEq, Eq, Hash)]
+/// `y0` (rows may start below zero once dilated). All rows' runs sit in one vector, row after
+/// row: the packer makes a footprint per chart, turn and scale, and a vector per row cost a
+/// scene of 16k small charts a sixth of its time in the allocator.
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
 pub(crate) struct Runs {
-    /// Row of `rows[0]`.
+    /// Row of `row(0)`.
     pub y0: i32,
-    /// Sorted, disjoint, non-adjacent runs per row.
-    pub rows: Vec<Vec<(i32, i32)>>,
+    /// Sorted, disjoint, non-adjacent runs per row, row after row.
+    runs: Vec<(i32, i32)>,
+    /// Where each row's runs start in `runs`, and where the last ends.
+    starts: Vec<u32>,
+}
+
+impl Default for Runs {
+    fn default() -> Runs {
+        Runs::new(0)
+    }
 }
 
 impl Runs {
+    /// No rows yet, the first to be row `y0`.
+    pub fn new(y0: i32) -> Runs {
+        Runs {
+            y0,
+            runs: Vec::new(),
+            starts: vec![0],
+        }
+    }
+
+    /// Rows given one by one.
+    #[cfg(test)]
+    pub fn from_rows(y0: i32, rows: Vec<Vec<(i32, i32)>>) -> Runs {
+        let mut r = Runs::new(y0);
+        for row in rows {
+            r.push_row(row);
+        }
+        r
+    }
+
+    /// Appends a row above the others.
+    pub fn push_row(&mut self, row: impl IntoIterator<Item = (i32, i32)>) {
+        self.runs.extend(row);
+        self.starts.push(self.runs.len() as u32);
+    }
+
+    /// Number of rows.
+    pub fn height(&self) -> usize {
+        self.starts.len() - 1
+    }
+
+    /// Row `k`'s runs.
+    pub fn row(&self, k: usize) -> &[(i32, i32)] {
+        &self.runs[self.starts[k] as usize..self.starts[k + 1] as usize]
+    }
+
+    /// The rows from row 0 up.
+    pub fn rows(&self) -> impl ExactSizeIterator<Item = &[(i32, i32)]> + '_ {
+        self.starts
+            .windows(2)
+            .map(|w| &self.runs[w[0] as usize..w[1] as usize])
+    }
+
     /// Leftmost texel column (i32::MAX if empty).
     pub fn min_x(&self) -> i32 {
-        self.rows
-            .iter()
+        self.rows()
             .filter_map(|r| r.first().map(|x| x.0))
             .min()
             .unwrap_or(i32::MAX)
@@ -35,8 +86,7 @@ impl Runs {
 
     /// One past the rightmost texel column (i32::MIN if empty).
     pub fn max_x(&self) -> i32 {
-        self.rows
-            .iter()
+        self.rows()
             .filter_map(|r| r.last().map(|x| x.1))
             .max()
             .unwrap_or(i32::MIN)
@@ -44,17 +94,13 @@ impl Runs {
 
     /// One past the top row.
     pub fn max_y(&self) -> i32 {
-        self.y0 + self.rows.len() as i32
+        self.y0 + self.height() as i32
     }
 
     /// Texels covered.
     #[cfg(test)]
     pub fn area(&self) -> u64 {
-        self.rows
-            .iter()
-            .flatten()
-            .map(|&(a, b)| (b - a) as u64)
-            .sum()
+        self.runs.iter().map(|&(a, b)| (b - a) as u64).sum()
     }
 
     /// Chebyshev dilation by `p` texels: every texel within `p` of the footprint, the texels a
@@ -66,13 +112,14 @@ impl Runs {
         if p == 0 {
             return self.clone();
         }
-        let n = self.rows.len();
+        let n = self.height();
         let (x_lo, x_hi) = (self.min_x(), self.max_x());
         if x_lo > x_hi {
-            return Runs {
-                y0: self.y0 - p,
-                rows: vec![Vec::new(); n + 2 * p as usize],
-            };
+            let mut empty = Runs::new(self.y0 - p);
+            for _ in 0..n + 2 * p as usize {
+                empty.push_row([]);
+            }
+            return empty;
         }
         let (x_lo, x_hi) = (x_lo - p, x_hi + p);
         let words = ((x_hi - x_lo) as usize).div_ceil(64);
@@ -84,7 +131,7 @@ impl Runs {
             bits: vec![0; words * out_rows],
         };
         // Source row k, widened, lands on output rows k ..= k + 2p.
-        for (k, row) in self.rows.iter().enumerate() {
+        for (k, row) in self.rows().enumerate() {
             let bits = &mut canvas.bits[k * words..(k + 1) * words];
             for &(a, b) in row {
                 set_range(bits, (a - p - x_lo) as usize, (b + p - x_lo) as usize);
@@ -100,7 +147,7 @@ impl Runs {
     /// in its box (the sweep costs one step per cell).
     pub fn inscribed_square(&self, max_cells: usize) -> Option<[i32; 3]> {
         let (x0, x1) = (self.min_x(), self.max_x());
-        if x0 >= x1 || (x1 - x0) as usize * self.rows.len() > max_cells {
+        if x0 >= x1 || (x1 - x0) as usize * self.height() > max_cells {
             return None;
         }
         let w = (x1 - x0) as usize;
@@ -108,7 +155,7 @@ impl Runs {
         let mut stack: Vec<(usize, i32)> = Vec::new();
         let mut best = [0i32; 3];
         let mut inside = vec![false; w];
-        for (k, row) in self.rows.iter().enumerate() {
+        for (k, row) in self.rows().enumerate() {
             inside.fill(false);
             for &(a, b) in row {
                 inside[(a - x0) as usize..(b - x0) as usize].fill(true);
@@ -144,14 +191,14 @@ impl Runs {
     pub fn to_blocks(&self, b: i32) -> Runs {
         let y_lo = self.y0.div_euclid(b) * b;
         let y_hi = (self.max_y() + b - 1).div_euclid(b) * b;
-        let mut rows = Vec::with_capacity((y_hi - y_lo) as usize);
+        let mut out = Runs::new(y_lo);
         for by in (y_lo..y_hi).step_by(b as usize) {
             let mut spans: Vec<(i32, i32)> = Vec::new();
             for y in by..by + b {
                 let k = y - self.y0;
-                if k >= 0 && (k as usize) < self.rows.len() {
+                if k >= 0 && (k as usize) < self.height() {
                     spans.extend(
-                        self.rows[k as usize]
+                        self.row(k as usize)
                             .iter()
                             .map(|&(a, e)| (a.div_euclid(b) * b, (e + b - 1).div_euclid(b) * b)),
                     );
@@ -159,10 +206,10 @@ impl Runs {
             }
             let merged = merge(spans);
             for _ in 0..b {
-                rows.push(merged.clone());
+                out.push_row(merged.iter().copied());
             }
         }
-        Runs { y0: y_lo, rows }
+        out
     }
 }
 
@@ -234,14 +281,11 @@ impl Canvas {
     }
 
     fn into_runs(self) -> Runs {
-        let mut out = Runs {
-            y0: self.lo[1],
-            rows: Vec::with_capacity(self.rows),
-        };
+        let mut out = Runs::new(self.lo[1]);
+        out.starts.reserve(self.rows);
         let x0 = self.lo[0];
         for r in 0..self.rows {
             let row = &self.bits[r * self.words..(r + 1) * self.words];
-            let mut runs = Vec::new();
             let mut start: Option<i32> = None;
             for (w, &m) in row.iter().enumerate() {
                 let base = (w * 64) as i32 + x0;
@@ -258,7 +302,7 @@ impl Canvas {
                             let ones = rest.trailing_ones();
                             bit += ones;
                             if bit < 64 {
-                                runs.push((s0, base + bit as i32));
+                                out.runs.push((s0, base + bit as i32));
                                 start = None;
                             }
                         }
@@ -266,23 +310,20 @@ impl Canvas {
                 }
             }
             if let Some(s0) = start {
-                runs.push((s0, (self.words * 64) as i32 + x0));
+                out.runs.push((s0, (self.words * 64) as i32 + x0));
             }
-            out.rows.push(runs);
+            out.starts.push(out.runs.len() as u32);
         }
-        // Trim empty rows at both ends (the box has a texel of slack).
-        let first = out
-            .rows
-            .iter()
-            .position(|r| !r.is_empty())
-            .unwrap_or(out.rows.len());
-        let last = out
-            .rows
-            .iter()
-            .rposition(|r| !r.is_empty())
+        // Trim empty rows at both ends (the box has a texel of slack): the rows before the
+        // first and after the last non-empty one hold no runs, so only `starts` shrinks.
+        let h = out.height();
+        let first = (0..h).find(|&k| !out.row(k).is_empty()).unwrap_or(h);
+        let last = (0..h)
+            .rev()
+            .find(|&k| !out.row(k).is_empty())
             .map_or(first, |l| l + 1);
-        out.rows.truncate(last);
-        out.rows.drain(..first);
+        out.starts.truncate(last + 1);
+        out.starts.drain(..first);
         out.y0 += first as i32;
         out
     }
@@ -422,7 +463,7 @@ mod tests {
 
     fn texels(r: &Runs) -> Vec<(i32, i32)> {
         let mut v = Vec::new();
-        for (k, row) in r.rows.iter().enumerate() {
+        for (k, row) in r.rows().enumerate() {
             for &(a, b) in row {
                 for x in a..b {
                     v.push((x, r.y0 + k as i32));
@@ -517,10 +558,7 @@ mod tests {
                 row
             })
             .collect();
-        Runs {
-            y0: (r() * 10.0) as i32 - 5,
-            rows,
-        }
+        Runs::from_rows((r() * 10.0) as i32 - 5, rows)
     }
 
     #[test]
@@ -543,7 +581,7 @@ mod tests {
                 }
                 assert_eq!(got, want, "case {case}, p {p}");
                 // Runs stay sorted, disjoint and apart (the packer's search relies on it).
-                for row in &d.rows {
+                for row in d.rows() {
                     assert!(row.windows(2).all(|w| w[0].1 < w[1].0));
                 }
             }
@@ -582,14 +620,9 @@ mod tests {
         let r = rasterize(std::iter::once([[1.1, 1.1], [6.9, 1.1], [1.1, 4.5]]), 0.0);
         let b = r.to_blocks(4);
         assert_eq!(b.y0 % 4, 0);
-        assert_eq!(b.rows.len() % 4, 0);
+        assert_eq!(b.height() % 4, 0);
         let all: std::collections::HashSet<_> = texels(&b).into_iter().collect();
         assert!(texels(&r).iter().all(|t| all.contains(t)));
-        assert!(
-            b.rows
-                .iter()
-                .flatten()
-                .all(|&(a, e)| a % 4 == 0 && e % 4 == 0)
-        );
+        assert!(b.rows().flatten().all(|&(a, e)| a % 4 == 0 && e % 4 == 0));
     }
 }
