@@ -215,17 +215,21 @@ fn twice_area(t: &Tri, uv: &[[f64; 2]]) -> f64 {
 /// where it shrinks, so on a chart whose LSCM map is far from area-preserving, growing most
 /// of the map (and shrinking the rest) lowered the energy while the map got worse by every
 /// measure (a 588-face chart's L2 stretch went from 1.028 to 6.5 in 10 iterations; 19 of 679
-/// corpus and sample charts came out more stretched than they went in).
-fn area_scale(tris: &[Tri], uv: &[[f64; 2]]) -> Option<f64> {
-    let twice_uv: f64 = tris.iter().map(|t| twice_area(t, uv)).sum();
-    let surface: f64 = tris.iter().map(|t| t.area).sum();
-    (twice_uv > 0.0).then(|| (2.0 * surface / twice_uv).sqrt())
+/// corpus and sample charts came out more stretched than they went in). Returned with twice
+/// the map's UV area, which the gradient needs too.
+fn area_scale(tris: &[Tri], uv: &[[f64; 2]]) -> Option<(f64, f64)> {
+    let (mut twice_uv, mut surface) = (0.0, 0.0);
+    for t in tris {
+        twice_uv += twice_area(t, uv);
+        surface += t.area;
+    }
+    (twice_uv > 0.0).then(|| ((2.0 * surface / twice_uv).sqrt(), twice_uv))
 }
 
 /// Eq. (9) summed over the chart, taken at the map scaled to the chart's area
 /// ([`area_scale`]); infinite where a triangle is flipped or the map has no area.
 fn energy(tris: &[Tri], uv: &[[f64; 2]], eps: f64) -> f64 {
-    let Some(k) = area_scale(tris, uv) else {
+    let Some((k, _)) = area_scale(tris, uv) else {
         return f64::INFINITY;
     };
     if tris.len() < PARALLEL_TRIS {
@@ -248,7 +252,7 @@ fn energy(tris: &[Tri], uv: &[[f64; 2]], eps: f64) -> f64 {
 /// [`energy`] and its gradient, written into `g`.
 fn gradient(tris: &[Tri], uv: &[[f64; 2]], eps: f64, g: &mut [[f64; 2]]) -> f64 {
     g.iter_mut().for_each(|x| *x = [0.0; 2]);
-    let Some(k) = area_scale(tris, uv) else {
+    let Some((k, twice_uv)) = area_scale(tris, uv) else {
         return f64::INFINITY;
     };
     let scatter = |g: &mut [[f64; 2]], t: &Tri, corner: &[[f64; 2]; 3]| {
@@ -289,7 +293,6 @@ fn gradient(tris: &[Tri], uv: &[[f64; 2]], eps: f64, g: &mut [[f64; 2]]) -> f64 
         .zip(uv)
         .map(|(a, b)| a[0] * b[0] + a[1] * b[1])
         .sum();
-    let twice_uv: f64 = tris.iter().map(|t| twice_area(t, uv)).sum();
     let c = h_uv / (2.0 * twice_uv);
     for t in tris {
         let [a, b, d] = t.v.map(|i| uv[i]);
