@@ -447,9 +447,8 @@ struct Layout {
     /// with the same footprint (small charts often rasterise alike) fits nowhere the earlier
     /// one did not, and its search resumes from there: the same places, found sooner.
     tried: Vec<FastMap<Runs, (i32, i32)>>,
-    /// Per page, the charts on it, and where free squares of each core side fit once it
-    /// holds [`CORE_CHARTS`] and its searches have grown long ([`CORE_WORK`]).
-    count: Vec<usize>,
+    /// Per page, where free squares of each core side fit once it holds [`CORE_CHARTS`] and
+    /// its searches have grown long ([`CORE_WORK`]).
     squares: Vec<FastMap<i32, Squares>>,
     spots: Vec<Option<Spot>>,
 }
@@ -515,7 +514,6 @@ impl<'a> Packer<'a> {
             done: 0,
             pages: vec![Page::new(cfg.resolution)],
             tried: vec![FastMap::default()],
-            count: vec![0],
             squares: vec![FastMap::default()],
             spots: (0..self.shapes.len()).map(|_| None).collect(),
         });
@@ -547,7 +545,6 @@ impl<'a> Packer<'a> {
             let Layout {
                 pages,
                 tried,
-                count,
                 squares,
                 spots,
                 ..
@@ -555,10 +552,11 @@ impl<'a> Packer<'a> {
             for p in 0..pages.len() {
                 // Cores pay where searches have grown long (a crowded page of medium charts),
                 // not where thousands of small charts each find a gap at once.
-                if count[p] < CORE_CHARTS || pages[p].work() < CORE_WORK * count[p] as u64 {
+                let count = pages[p].placed();
+                if count < CORE_CHARTS || pages[p].work() < CORE_WORK * count as u64 {
                     continue;
                 }
-                let small_too = count[p] >= SMALL_CORE_CHARTS;
+                let small_too = count >= SMALL_CORE_CHARTS;
                 for side in mine
                     .iter()
                     .filter(|o| small_too || o.cells() >= SMALL_CORE_CELLS)
@@ -597,7 +595,6 @@ impl<'a> Packer<'a> {
             if placed.is_none() && pages.len() < self.pages_max {
                 pages.push(Page::new(cfg.resolution));
                 tried.push(FastMap::default());
-                count.push(0);
                 squares.push(FastMap::default());
                 placed = search(pages, tried, squares, pages.len() - 1);
             }
@@ -611,7 +608,6 @@ impl<'a> Packer<'a> {
             for q in squares[p].values_mut() {
                 q.insert(&chosen(k).store, x, y);
             }
-            count[p] += 1;
             tried[p].insert(chosen(k).test.clone(), (x, y));
             spots[c] = Some(Spot {
                 page: p,

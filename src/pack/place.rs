@@ -95,6 +95,11 @@ impl Page {
         self.work.load(Ordering::Relaxed)
     }
 
+    /// Footprints inserted: the charts on the page.
+    pub fn placed(&self) -> usize {
+        self.placed as usize
+    }
+
     /// Candidate places tried per footprint inserted (all of them before the first).
     pub fn work_per_chart(&self) -> u64 {
         self.work() / u64::from(self.placed.max(1))
