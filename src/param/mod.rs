@@ -874,9 +874,13 @@ fn crossing_faces(ch: &ChartMesh, uv: &[[f64; 2]]) -> Option<FacePair> {
 /// Scales a chart's UVs so their area equals the chart's 3D area (uniform texel density across
 /// charts once packed) and moves its bounding box to the origin. Orientation is kept.
 fn normalise(surface: &Surface, chart: &ChartMesh, uv: &mut [[f64; 2]]) {
-    let pos = chart_positions(surface, chart);
+    normalise_faces(&chart_positions(surface, chart), &chart.faces, uv);
+}
+
+/// [`normalise`] for a chart given as its positions and faces.
+fn normalise_faces(pos: &[[f64; 3]], faces: &[[u32; 3]], uv: &mut [[f64; 2]]) {
     let (mut a3, mut auv) = (0.0, 0.0);
-    for f in &chart.faces {
+    for f in faces {
         let p = f.map(|v| pos[v as usize]);
         a3 += norm(cross(sub(p[1], p[0]), sub(p[2], p[0]))) / 2.0;
         let t = f.map(|v| uv[v as usize]);
@@ -1077,16 +1081,7 @@ pub(crate) mod tests {
             });
             // LSCM's map scaled to the chart's area, as flattening starts the refinement.
             let mut start = lscm::lscm(&pos, &faces, &b).unwrap();
-            let (a3, auv) = faces.iter().fold((0.0, 0.0), |(a3, auv), f| {
-                let p = f.map(|v| pos[v as usize]);
-                let t = f.map(|v| start[v as usize]);
-                (
-                    a3 + norm(cross(sub(p[1], p[0]), sub(p[2], p[0]))) / 2.0,
-                    auv + validate::orient(t[0], t[1], t[2]) / 2.0,
-                )
-            });
-            let k = (a3 / auv).sqrt();
-            start.iter_mut().for_each(|p| *p = [p[0] * k, p[1] * k]);
+            normalise_faces(&pos, &faces, &mut start);
             let before = stretch_and_conformal(&pos, &faces, &start)
                 .stretch_l2
                 .unwrap();
