@@ -8,12 +8,14 @@
 //! (`sprawl_pocket`) or is longer than a page would be
 //! wide (`max_chart_length`) is split in two along a short cut
 //! ([`crate::segment::split_chart`]) and its halves are flattened again, up to
-//! [`MAX_SPLIT_DEPTH`] times (pieces of a few dozen faces further, see
-//! [`SMALL_SPLIT_FACES`]); a piece still invalid then is split across one of its holes
-//! while it has any (a flat chart's slits close up, see [`crate::cut::across_hole`]), and
-//! else gets the [`convex`] mean-value map, which is bijective by construction. Repair
-//! therefore adds at most a few charts per bad chart (a flat chart with many holes: at most
-//! one per hole), never the slivers a triangle-by-triangle fallback makes. Once nothing needs
+//! [`MAX_SPLIT_DEPTH`] times for the limits and as many again to repair invalid maps (pieces
+//! of a few dozen faces further, see [`SMALL_SPLIT_FACES`]); a piece still invalid then is
+//! split where that takes a defect out for good: across one of its holes while it has any (a
+//! flat chart's slits close up, see [`crate::cut::across_hole`]), at a pinch, or between two
+//! boundary edges that cross; a piece whose map only flips gets the [`convex`] mean-value
+//! map, which is bijective by construction. Repair therefore adds a few charts per bad chart
+//! (a flat chart with many holes: at most one per hole), never the slivers a
+//! triangle-by-triangle fallback makes. Once nothing needs
 //! splitting, charts too small to be worth an island of their own are merged into a
 //! neighbour where the union flattens as well as the two did apart ([`absorb`]), and over a
 //! `max_charts` cap, charts are merged down to it wherever the union's map is valid.
@@ -71,7 +73,8 @@ const LENGTH_ASPECT: f64 = 2.0;
 /// long as before.
 const LENGTH_PROGRESS: f64 = 0.9;
 
-/// How many times a chart may be halved before the convex fallback takes over.
+/// How many times a chart may be halved for the limits, and how many times to repair an
+/// invalid map before only splits at its defects (holes, pinches, crossings) are left.
 pub const MAX_SPLIT_DEPTH: u32 = 6;
 
 /// A piece of at most this many faces that still needs splitting (its map invalid, or over
@@ -454,7 +457,13 @@ pub fn flatten_with(
     let initial = cut::connected_charts(&topo.twin, charts);
     let initial_count = initial.count as usize;
     let mut labels = initial.clone();
-    let mut depth = vec![0u32; surface.faces.len()];
+    // Per face, how often the charts it was in were split: for the limits (stretch, sprawl,
+    // length; index 0) and to repair invalid maps (index 1). Each count has its own cap: with
+    // one count, the repair splits of a piece whose maps kept crossing used up the halvings
+    // its pieces then needed for stretch, and they were kept at L2 stretch 1.14-1.48 (CGAL's
+    // polygon_mesh, 32k faces: per-chart L2 1.0205 -> 1.0012 counted apart, 167 -> 169
+    // charts; b9: 1.0079 -> 1.0032, 437 -> 460 charts).
+    let mut depth = vec![[0u32; 2]; surface.faces.len()];
     // Per face, the long side of the chart it was in when that chart was split for its
     // length (infinite if it never was): a piece no shorter than that shows the mesh cannot
     // be cut across there (a strip of triangles as long as the chart), and is not split for
@@ -589,21 +598,32 @@ pub fn flatten_with(
             if r.is_some() && (!stretched || slit_open || capping) {
                 continue;
             }
+            let kind = usize::from(r.is_none());
             let d = ch
                 .face_surface
                 .iter()
-                .map(|&f| depth[f as usize])
+                .map(|&f| depth[f as usize][kind])
                 .max()
                 .unwrap_or(0);
-            // An invalid map of a chart with holes that is as deep as splits go is parted
-            // across a hole instead of falling back: each such split leaves both halves with
-            // fewer holes, so they end (a perforated sheet, whose slits close up flat).
-            let hole_seeds = (r.is_none() && d >= MAX_SPLIT_DEPTH)
-                .then(|| cut::across_hole(surface, topo, &geom.centroid, &ch.face_surface))
+            // Past the depth cap, an invalid map is still split where the split takes a
+            // defect out of the chart for good: across a hole (both halves have fewer holes:
+            // a perforated sheet, whose slits close up flat), at a pinch, or between the two
+            // boundary edges that cross (they end up in different pieces, which only shrink,
+            // so this ends). Only a piece whose map flips without any of these falls back.
+            // Measured on a CAD part (CGAL's b9, 10k faces): two pieces still crossed after 8
+            // splits, and the fallback mapped them at L2 stretch 4.1 and 2.2 (the mesh's
+            // per-chart L2 1.276); split on, none falls back (L2 1.008, 437 charts for 435).
+            let defect = (r.is_none() && d >= MAX_SPLIT_DEPTH)
+                .then(|| {
+                    cut::across_hole(surface, topo, &geom.centroid, &ch.face_surface)
+                        .or_else(|| cut::pinch(surface, topo, &ch.face_surface))
+                        .or(crossings[ci])
+                        .or_else(|| boundary_crossing_faces(surface, ch))
+                })
                 .flatten();
             let small = ch.face_surface.len() <= SMALL_SPLIT_FACES;
             let can_split =
-                (d < MAX_SPLIT_DEPTH || hole_seeds.is_some() || small) && ch.face_surface.len() > 1;
+                (d < MAX_SPLIT_DEPTH || defect.is_some() || small) && ch.face_surface.len() > 1;
             if can_split || r.is_none() {
                 for &f in &ch.face_surface {
                     repaired_initial[initial.face_chart[f as usize] as usize] = true;
@@ -615,7 +635,7 @@ pub fn flatten_with(
                 // edges (a cut elsewhere leaves them in one half, which stays invalid and is
                 // split again and again); any other chart along a short cut.
                 let seeds = r.is_none().then(|| {
-                    hole_seeds
+                    defect
                         .or_else(|| cut::pinch(surface, topo, &ch.face_surface))
                         .or(crossings[ci])
                         .or_else(|| boundary_crossing_faces(surface, ch))
@@ -631,7 +651,7 @@ pub fn flatten_with(
                     _ => segment::split_faces(geom, &topo.twin, &mut labels, &ch.face_surface),
                 };
                 for &f in &ch.face_surface {
-                    depth[f as usize] = d + 1;
+                    depth[f as usize][kind] = d + 1;
                 }
                 if let Some(a) = r.as_ref().filter(|a| too_long(a)) {
                     for &f in &ch.face_surface {
@@ -715,8 +735,7 @@ pub fn flatten_with(
                     .iter()
                     .chain(members[p.host])
                     .map(|&f| depth[f as usize])
-                    .max()
-                    .unwrap_or(0);
+                    .fold([0, 0], |m, d| [m[0].max(d[0]), m[1].max(d[1])]);
                 for &f in members[p.small].iter().chain(members[p.host]) {
                     labels.face_chart[f as usize] = host_label;
                     depth[f as usize] = d;

@@ -197,8 +197,9 @@ pub fn in_shard(name: &str, k: u32, n: u32) -> bool {
 /// chart table. 28: LSCM and the refinement's Laplacian summed in another order (UVs differ
 /// in the last bits). 29: pieces of up to 64 faces are split past the split depth. 30: the
 /// refinement's energy is taken at the map scaled to the chart's area. 31: the refinement goes
-/// on while its iterations are fast.
-const OUTPUT_REVISION: u32 = 31;
+/// on while its iterations are fast. 32: invalid maps past the split depth are split at a
+/// pinch or crossing too, and splits for the limits and for repair count apart.
+const OUTPUT_REVISION: u32 = 32;
 
 /// The asset's content key: unfold's version, the run settings, the effective config, the
 /// input's bytes and those of the files a `.gltf` references. `None` if the input cannot be
