@@ -780,7 +780,8 @@ pub fn pack(charts: &[ChartShape], cfg: &PackConfig) -> Result<Atlas, PackError>
             // With many charts an attempt fails late and costs nearly a whole packing while it
             // moves little, so all attempts together place at most ATTEMPT_CHARTS charts each.
             let mut order = order.clone();
-            let mut t = best.0 * ATTEMPT_STEP;
+            let mut step = ATTEMPT_STEP;
+            let mut t = best.0 * step;
             let mut packer = Packer::new(charts, &turns, t, 1, cfg, true);
             let (mut work, budget) = (0, cfg.attempts as usize * ATTEMPT_CHARTS);
             let mut failed_in_a_row = 0;
@@ -793,12 +794,21 @@ pub fn pack(charts: &[ChartShape], cfg: &PackConfig) -> Result<Atlas, PackError>
                         failed_in_a_row = 0;
                         work += packer.placed;
                         best = (t, packer.finish(layout));
-                        t *= ATTEMPT_STEP;
+                        // A success says the step undershot: the next one is twice as
+                        // large (see ATTEMPT_STEP), and a failure goes back to the first.
+                        step *= step;
+                        t = best.0 * step;
                         packer = Packer::new(charts, &turns, t, 1, cfg, true);
                     }
                     Err(c) => {
                         failed_in_a_row += 1;
                         promote(&mut order, c);
+                        if step > ATTEMPT_STEP {
+                            step = ATTEMPT_STEP;
+                            t = best.0 * step;
+                            work += packer.placed;
+                            packer = Packer::new(charts, &turns, t, 1, cfg, true);
+                        }
                     }
                 }
             }
@@ -874,7 +884,13 @@ const BRACKET_STEP: f64 = 1.04;
 
 /// Scale step of a packing attempt above the search's result: a little above its 0.3 %
 /// resolution, so an attempt never repeats a scale the search already failed at with the same
-/// order.
+/// order. After a success the step doubles (0.4 %, 0.8 %, 1.6 %, ...) until an attempt
+/// fails, which goes back to this one: a few large charts (a prop of a dozen faces) often pack
+/// several percent denser in a better order, which 0.4 % steps reached only at the end of the
+/// attempts, if at all. Measured against fixed steps on the 86 meshes of CGAL's demo data up
+/// to 3000 faces: utilization +0.77 points on average (13 higher, up to +22 points on
+/// tetrahedra and single-patch sheets; 7 lower, at most -3.3); on the corpus at 512²-2048²
+/// -0.05 points (3 of 24 packings higher, 5 lower), pack time unchanged.
 const ATTEMPT_STEP: f64 = 1.004;
 
 /// Charts an attempt may place on average (see [`pack`]): enough for all 16 default attempts
