@@ -59,8 +59,9 @@ pub fn check_chart(faces: &[[u32; 3]], uv: &[[f64; 2]], boundary: &[u32]) -> Cha
             out.flipped += 1;
         }
     }
-    out.boundary_intersections =
-        boundary_self_intersections(uv, boundary) + boundary_touches(uv, boundary);
+    out.boundary_intersections = boundary_self_intersections(uv, boundary)
+        + boundary_touches(uv, boundary)
+        + boundary_grazes(uv, boundary);
     out
 }
 
@@ -100,6 +101,73 @@ fn boundary_touches(uv: &[[f64; 2]], loop_: &[u32]) -> usize {
             }
         }
         grid.entry([cx, cy]).or_default().push(i);
+    }
+    count
+}
+
+/// Boundary vertices of `loop_` within [`TOUCH`] of the inside of a boundary edge they are not
+/// on: the boundary touches itself there too (a vertex of one side of a cut laid out on the
+/// other side's edge, as a flat CAD part's T-junctions do), and rounding the packed UVs to
+/// `f32` can push the vertex across (CGAL's boeing: packed, two triangles of one chart
+/// crossed by 1.5e-9). Vertices near an edge's end are [`boundary_touches`]' to count.
+fn boundary_grazes(uv: &[[f64; 2]], loop_: &[u32]) -> usize {
+    let n = loop_.len();
+    if n < 4 {
+        return 0;
+    }
+    let at = |i: usize| uv[loop_[i % n] as usize];
+    let (lo, hi) = crate::geom::bounds2((0..n).map(at));
+    let tol = TOUCH * (hi[0] - lo[0]).hypot(hi[1] - lo[1]);
+    let total: f64 = (0..n)
+        .map(|i| {
+            let (a, b) = (at(i), at(i + 1));
+            (b[0] - a[0]).hypot(b[1] - a[1])
+        })
+        .sum();
+    let cell = (total / n as f64).max((hi[0] - lo[0]).max(hi[1] - lo[1]) / 1024.0);
+    if !(tol.is_finite() && tol > 0.0 && cell.is_finite() && cell > 0.0) {
+        return 0;
+    }
+    let dims = [0, 1].map(|k| (((hi[k] - lo[k]) / cell).floor() as usize + 1).min(4096));
+    let cell_of =
+        |p: f64, k: usize| (((p - lo[k]) / cell).floor().max(0.0) as usize).min(dims[k] - 1);
+    // Each edge, grown by the tolerance, under every cell it meets: a vertex within the
+    // tolerance of an edge finds it in its own cell.
+    let mut grid: crate::hash::FastMap<(usize, usize), Vec<u32>> = crate::hash::FastMap::default();
+    for i in 0..n {
+        let (a, b) = (at(i), at(i + 1));
+        for x in cell_of(a[0].min(b[0]) - tol, 0)..=cell_of(a[0].max(b[0]) + tol, 0) {
+            for y in cell_of(a[1].min(b[1]) - tol, 1)..=cell_of(a[1].max(b[1]) + tol, 1) {
+                grid.entry((x, y)).or_default().push(i as u32);
+            }
+        }
+    }
+    let mut count = 0;
+    for v in 0..n {
+        let p = at(v);
+        let Some(edges) = grid.get(&(cell_of(p[0], 0), cell_of(p[1], 1))) else {
+            continue;
+        };
+        for &e in edges {
+            let e = e as usize;
+            // The vertex's own edges, and edges ending at its point, are not grazed.
+            if e == v || (e + 1) % n == v || loop_[e] == loop_[v] || loop_[(e + 1) % n] == loop_[v]
+            {
+                continue;
+            }
+            let (a, b) = (at(e), at(e + 1));
+            let d = [b[0] - a[0], b[1] - a[1]];
+            let len2 = d[0] * d[0] + d[1] * d[1];
+            if len2 <= 0.0 {
+                continue;
+            }
+            let t = ((p[0] - a[0]) * d[0] + (p[1] - a[1]) * d[1]) / len2;
+            let cross = d[0] * (p[1] - a[1]) - d[1] * (p[0] - a[0]);
+            let near_end = t * len2.sqrt() <= tol || (1.0 - t) * len2.sqrt() <= tol;
+            if t > 0.0 && t < 1.0 && !near_end && cross.abs() <= tol * len2.sqrt() {
+                count += 1;
+            }
+        }
     }
     count
 }
@@ -256,6 +324,33 @@ mod tests {
         let open = boundary_of(1e-3);
         assert_eq!(boundary_self_intersections(&open, &ids), 0);
         assert_eq!(boundary_touches(&open, &ids), 0);
+    }
+
+    #[test]
+    fn a_vertex_a_rounding_error_from_another_side_s_edge_grazes_it() {
+        // A square with a notch whose tip comes down to the bottom edge's inside, `gap`
+        // above it: the bottom edge runs straight under the tip, no vertex near another.
+        let boundary_of = |gap: f64| {
+            vec![
+                [0.0, 0.0],
+                [1.0, 0.0],
+                [1.0, 1.0],
+                [0.6, 1.0],
+                [0.45, gap],
+                [0.3, 1.0],
+                [0.0, 1.0],
+            ]
+        };
+        let ids: Vec<u32> = (0..7).collect();
+        let tight = boundary_of(1e-12);
+        assert_eq!(boundary_self_intersections(&tight, &ids), 0);
+        assert_eq!(boundary_touches(&tight, &ids), 0);
+        assert_eq!(boundary_grazes(&tight, &ids), 1);
+        let faces = [[0, 1, 4], [1, 2, 3], [1, 3, 4], [0, 4, 5], [0, 5, 6]];
+        assert!(!check_chart(&faces, &tight, &ids).is_valid());
+        let open = boundary_of(1e-3);
+        assert_eq!(boundary_grazes(&open, &ids), 0);
+        assert!(check_chart(&faces, &open, &ids).is_valid());
     }
 
     #[test]
