@@ -109,7 +109,8 @@ fn boundary_touches(uv: &[[f64; 2]], loop_: &[u32]) -> usize {
 /// on: the boundary touches itself there too (a vertex of one side of a cut laid out on the
 /// other side's edge, as a flat CAD part's T-junctions do), and rounding the packed UVs to
 /// `f32` can push the vertex across (CGAL's boeing: packed, two triangles of one chart
-/// crossed by 1.5e-9). Vertices near an edge's end are [`boundary_touches`]' to count.
+/// crossed by 1.5e-9 of the atlas's side). Vertices near an edge's end are
+/// [`boundary_touches`]' to count.
 fn boundary_grazes(uv: &[[f64; 2]], loop_: &[u32]) -> usize {
     let n = loop_.len();
     if n < 4 {
