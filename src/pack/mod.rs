@@ -206,8 +206,12 @@ struct Oriented {
     lo: [f64; 2],
     /// What must land on free texels.
     test: Runs,
-    /// What the page keeps taken once placed.
-    store: Runs,
+    /// What the page keeps taken once placed: `test` grown by the padding, made when the
+    /// orientation is placed. Of a chart's 4 quarter turns (and 28 finer ones, when none of
+    /// those fits) at most one is placed per packing, and growing every turn's footprint was
+    /// half of its rasterising.
+    store: std::sync::OnceLock<Runs>,
+    padding: u32,
     /// The chart's own footprint bounds: min x, min y, max x, max y.
     bounds: [i32; 4],
     /// A square inside `test`, `[x, y, side]`, its side rounded down to one of
@@ -221,6 +225,10 @@ impl Oriented {
     /// the chosen orientation's final UVs, not for every orientation the search tries.
     fn local(&self, shape: &ChartShape, v: u32) -> [f64; 2] {
         texel_position(shape.uv[v as usize], self.angle, self.lo, self.scale)
+    }
+
+    fn store(&self) -> &Runs {
+        self.store.get_or_init(|| self.test.dilate(self.padding))
     }
 
     /// Cells of the footprint's box.
@@ -299,12 +307,13 @@ fn orient(shape: &ChartShape, angle: f64, scale: f64, cfg: &PackConfig) -> Orien
         raster::rasterize(shape.faces.iter().map(|f| f.map(at)), GROW)
     };
     let bounds = [raw.min_x(), raw.y0, raw.max_x(), raw.max_y()];
-    let grown = raw.dilate(cfg.padding);
-    let (test, store) = if cfg.block_align {
-        let b = grown.to_blocks(4);
-        (b.clone(), b)
+    let store = std::sync::OnceLock::new();
+    let test = if cfg.block_align {
+        let b = raw.dilate(cfg.padding).to_blocks(4);
+        let _ = store.set(b.clone());
+        b
     } else {
-        (raw, grown)
+        raw
     };
     Oriented {
         angle,
@@ -312,6 +321,7 @@ fn orient(shape: &ChartShape, angle: f64, scale: f64, cfg: &PackConfig) -> Orien
         lo,
         test,
         store,
+        padding: cfg.padding,
         bounds,
         core: std::sync::OnceLock::new(),
     }
@@ -604,9 +614,9 @@ impl<'a> Packer<'a> {
             };
             self.placed += 1;
             let (p, x, y, k) = placed.ok_or(c)?;
-            pages[p].insert(&chosen(k).store, x, y);
+            pages[p].insert(chosen(k).store(), x, y);
             for q in squares[p].values_mut() {
-                q.insert(&chosen(k).store, x, y);
+                q.insert(chosen(k).store(), x, y);
             }
             tried[p].insert(chosen(k).test.clone(), (x, y));
             spots[c] = Some(Spot {
