@@ -14,7 +14,7 @@
 use std::collections::VecDeque;
 
 use super::FaceGeom;
-use crate::geom::{dot, norm};
+use crate::geom::dot;
 use crate::mesh::topology::NONE;
 
 /// Rings of faces on each side of a border that may change chart: deep enough for the
@@ -301,10 +301,7 @@ impl Band {
             let c = label(f);
             let other = if c == a { b } else { a };
             let fits_other = cos_max <= -1.0
-                || sums.normal(other).is_some_and(|ns| {
-                    let l = norm(ns);
-                    l > 0.0 && dot(geom.normal[f as usize], ns) / l >= cos_max
-                });
+                || sums.in_cone(other, geom.normal[f as usize], cos_max) == Some(true);
             let mut tied = self.ring[i] == if c == a { deep_a } else { deep_b } || !fits_other;
             for k in 0..3 {
                 let h = (f * 3 + k) as usize;

@@ -702,6 +702,15 @@ impl ChartSums {
         self.0.get(&c).map(|e| e.0)
     }
 
+    /// Whether a face of unit `normal` lies within `cos_max` of chart `c`'s mean normal (not
+    /// when the chart's normals cancel out); `None` outside the scope.
+    pub(crate) fn in_cone(&self, c: u32, normal: [f64; 3], cos_max: f64) -> Option<bool> {
+        self.normal(c).map(|n| {
+            let l = norm(n);
+            l > 0.0 && dot(normal, n) / l >= cos_max
+        })
+    }
+
     /// Chart `c`'s face count (`None` outside the scope).
     pub(crate) fn count(&self, c: u32) -> Option<usize> {
         self.0.get(&c).map(|e| e.1)
@@ -769,14 +778,8 @@ fn smooth_borders(
             }
             // A chart outside the candidates' (whose sum is not kept) takes the face only
             // without a cone to fit.
-            let fits = match sums.normal(other) {
-                Some(n) => {
-                    let l = norm(n);
-                    l != 0.0 && dot(geom.normal[f], n) / l >= cos_max
-                }
-                None => cos_max <= -1.0,
-            };
-            if !fits {
+            let fits = sums.in_cone(other, geom.normal[f], cos_max);
+            if !fits.unwrap_or(cos_max <= -1.0) {
                 continue;
             }
             face_chart[f] = other;
