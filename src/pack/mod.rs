@@ -211,7 +211,6 @@ struct Oriented {
     /// those fits) at most one is placed per packing, and growing every turn's footprint was
     /// half of its rasterising.
     store: std::sync::OnceLock<Runs>,
-    padding: u32,
     /// The chart's own footprint bounds: min x, min y, max x, max y.
     bounds: [i32; 4],
     /// A square inside `test`, `[x, y, side]`, its side rounded down to one of
@@ -227,8 +226,9 @@ impl Oriented {
         texel_position(shape.uv[v as usize], self.angle, self.lo, self.scale)
     }
 
-    fn store(&self) -> &Runs {
-        self.store.get_or_init(|| self.test.dilate(self.padding))
+    /// The `store` footprint, grown by `padding` (the packing's) the first time it is asked for.
+    fn store(&self, padding: u32) -> &Runs {
+        self.store.get_or_init(|| self.test.dilate(padding))
     }
 
     /// Cells of the footprint's box.
@@ -321,7 +321,6 @@ fn orient(shape: &ChartShape, angle: f64, scale: f64, cfg: &PackConfig) -> Orien
         lo,
         test,
         store,
-        padding: cfg.padding,
         bounds,
         core: std::sync::OnceLock::new(),
     }
@@ -614,9 +613,10 @@ impl<'a> Packer<'a> {
             };
             self.placed += 1;
             let (p, x, y, k) = placed.ok_or(c)?;
-            pages[p].insert(chosen(k).store(), x, y);
+            let store = chosen(k).store(cfg.padding);
+            pages[p].insert(store, x, y);
             for q in squares[p].values_mut() {
-                q.insert(chosen(k).store(), x, y);
+                q.insert(store, x, y);
             }
             tried[p].insert(chosen(k).test.clone(), (x, y));
             spots[c] = Some(Spot {
