@@ -117,21 +117,15 @@ fn boundary_grazes(uv: &[[f64; 2]], loop_: &[u32]) -> usize {
         return 0;
     }
     let at = |i: usize| uv[loop_[i % n] as usize];
-    let (lo, hi) = crate::geom::bounds2((0..n).map(at));
+    let Some(cells) = LoopGrid::new(uv, loop_) else {
+        return 0;
+    };
+    let (lo, hi) = (cells.lo, cells.hi);
     let tol = TOUCH * (hi[0] - lo[0]).hypot(hi[1] - lo[1]);
-    let total: f64 = (0..n)
-        .map(|i| {
-            let (a, b) = (at(i), at(i + 1));
-            (b[0] - a[0]).hypot(b[1] - a[1])
-        })
-        .sum();
-    let cell = (total / n as f64).max((hi[0] - lo[0]).max(hi[1] - lo[1]) / 1024.0);
-    if !(tol.is_finite() && tol > 0.0 && cell.is_finite() && cell > 0.0) {
+    if !(tol.is_finite() && tol > 0.0) {
         return 0;
     }
-    let dims = [0, 1].map(|k| (((hi[k] - lo[k]) / cell).floor() as usize + 1).min(4096));
-    let cell_of =
-        |p: f64, k: usize| (((p - lo[k]) / cell).floor().max(0.0) as usize).min(dims[k] - 1);
+    let cell_of = |p: f64, k: usize| cells.cell_of(p, k);
     // Each edge, grown by the tolerance, under every cell it meets: a vertex within the
     // tolerance of an edge finds it in its own cell.
     let mut grid: crate::hash::FastMap<(usize, usize), Vec<u32>> = crate::hash::FastMap::default();
@@ -207,14 +201,7 @@ fn boundary_conflicts(
         return;
     }
     let seg = |i: usize| (uv[loop_[i] as usize], uv[loop_[(i + 1) % n] as usize]);
-    let (lo, hi) = crate::geom::bounds2((0..n).map(|i| seg(i).0));
-    let mut total_len = 0.0;
-    for i in 0..n {
-        let (a, b) = seg(i);
-        total_len += ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt();
-    }
-    let cell = (total_len / n as f64).max((hi[0] - lo[0]).max(hi[1] - lo[1]) / 1024.0);
-    if !cell.is_finite() || cell <= 0.0 {
+    let Some(cells) = LoopGrid::new(uv, loop_) else {
         // Every boundary vertex in one place: the boundary is degenerate throughout.
         for i in 0..n {
             if !conflict(i, (i + 1) % n) {
@@ -222,10 +209,8 @@ fn boundary_conflicts(
             }
         }
         return;
-    }
-    let dims = [0, 1].map(|k| (((hi[k] - lo[k]) / cell).floor() as usize + 1).min(4096));
-    let cell_of =
-        |p: f64, k: usize| (((p - lo[k]) / cell).floor().max(0.0) as usize).min(dims[k] - 1);
+    };
+    let cell_of = |p: f64, k: usize| cells.cell_of(p, k);
     let mut grid: crate::hash::FastMap<(usize, usize), Vec<u32>> = crate::hash::FastMap::default();
     let mut stamp = vec![usize::MAX; n];
     for i in 0..n {
@@ -248,6 +233,40 @@ fn boundary_conflicts(
                 bucket.push(i as u32);
             }
         }
+    }
+}
+
+/// The uniform grid the boundary searches bucket a loop's edges in: cells about as long as its
+/// mean edge (at least 1/1024 of its extent), at most 4096 a side, so an edge meets a few.
+struct LoopGrid {
+    lo: [f64; 2],
+    hi: [f64; 2],
+    cell: f64,
+    dims: [usize; 2],
+}
+
+impl LoopGrid {
+    /// `None` when the loop has no extent (every vertex in one place) or is not finite.
+    fn new(uv: &[[f64; 2]], loop_: &[u32]) -> Option<LoopGrid> {
+        let n = loop_.len();
+        let at = |i: usize| uv[loop_[i % n] as usize];
+        let (lo, hi) = crate::geom::bounds2((0..n).map(at));
+        let mut total_len = 0.0;
+        for i in 0..n {
+            let (a, b) = (at(i), at(i + 1));
+            total_len += ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt();
+        }
+        let cell = (total_len / n as f64).max((hi[0] - lo[0]).max(hi[1] - lo[1]) / 1024.0);
+        if !cell.is_finite() || cell <= 0.0 {
+            return None;
+        }
+        let dims = [0, 1].map(|k| (((hi[k] - lo[k]) / cell).floor() as usize + 1).min(4096));
+        Some(LoopGrid { lo, hi, cell, dims })
+    }
+
+    /// The cell column (`k = 0`) or row (`k = 1`) of coordinate `p`, clamped to the grid.
+    fn cell_of(&self, p: f64, k: usize) -> usize {
+        (((p - self.lo[k]) / self.cell).floor().max(0.0) as usize).min(self.dims[k] - 1)
     }
 }
 
