@@ -112,6 +112,10 @@ impl Config {
             ));
         }
         for (key, v) in [
+            (
+                "param.max_chart_conformal_share",
+                self.param.max_chart_conformal_share,
+            ),
             ("param.sprawl_fill", self.param.sprawl_fill),
             ("param.sprawl_share", self.param.sprawl_share),
             ("param.absorb_share", self.param.absorb_share),
@@ -421,6 +425,7 @@ mod tests {
         for (key, bad) in [
             ("max_chart_stretch", "0.5"),
             ("max_chart_conformal", "0.99"),
+            ("max_chart_conformal_share", "-0.001"),
             ("angle_area_weight", "1.5"),
             ("sprawl_fill", "-0.1"),
             ("sprawl_share", "2"),

@@ -96,6 +96,12 @@ pub struct ParamConfig {
     /// Likewise for the finished map's area-weighted mean σ1/σ2 (1 is conformal): charts
     /// whose angles the map bends more than this are split; 0 turns it off.
     pub max_chart_conformal: f64,
+    /// A chart whose angle distortion (area-weighted mean σ1/σ2, minus 1) times its share of
+    /// the surface's area is above this is split too: no one chart then holds more than this
+    /// much of the mesh's mean angle distortion. Unlike `max_chart_conformal` it spends
+    /// charts where they buy the most (a large curved panel, not every small bent piece),
+    /// and at most the mesh's whole excess over this many per round. 0 turns it off.
+    pub max_chart_conformal_share: f64,
     /// A chart that fills less than this fraction of its minimum bounding rectangle (a long
     /// curved band, a C-shaped ring) is split, when that rectangle is large
     /// (`sprawl_share`): the packer must find room for the whole rectangle's extent, and the
@@ -140,6 +146,7 @@ impl Default for ParamConfig {
         ParamConfig {
             max_chart_stretch: 1.01,
             max_chart_conformal: 0.0,
+            max_chart_conformal_share: 0.0,
             sprawl_fill: 0.4,
             sprawl_share: 0.02,
             sprawl_pocket: 0.25,
@@ -494,9 +501,15 @@ pub fn flatten_with(
                 || (cfg.sprawl_pocket > 0.0 && a.pocket > cfg.sprawl_pocket * area))
     };
     let sprawls = |a: &Attempt, area: f64| hollow(a, area) || too_long(a);
-    let needs_split = |a: &Attempt, area: f64| {
-        a.stretch > limit || a.conformal > conformal_limit || sprawls(a, area)
+    // Bends angles beyond `conformal_limit`, or holds too much of the mesh's angle
+    // distortion.
+    let bends = |a: &Attempt, area: f64| {
+        a.conformal > conformal_limit
+            || (cfg.max_chart_conformal_share > 0.0
+                && (a.conformal - 1.0) * area > cfg.max_chart_conformal_share * total_area)
     };
+    let needs_split =
+        |a: &Attempt, area: f64| a.stretch > limit || bends(a, area) || sprawls(a, area);
     // Slits tried on stretched charts, by their faces: `Some` where they brought the chart
     // within the limits, so it is not split (see below).
     let mut slit_cache: crate::hash::FastMap<Vec<u32>, Option<slit::Slit>> =
@@ -583,7 +596,7 @@ pub fn flatten_with(
                     .fold(0.0, f64::max);
                 too_long(a)
                     && a.stretch <= limit
-                    && a.conformal <= conformal_limit
+                    && !bends(a, areas[ci])
                     && !hollow(a, areas[ci])
                     && a.rect_sides.0 >= LENGTH_PROGRESS * before
             };

@@ -1189,3 +1189,43 @@ fn small_pieces_of_a_pleated_pole_are_split_until_they_flatten_within_the_limit(
     // A few charts more than the depth-limited repair made (64; now 65), not slivers.
     assert!(s.chart_table.len() <= 70, "{} charts", s.chart_table.len());
 }
+
+#[test]
+fn no_chart_holds_more_than_the_conformal_share_of_the_angle_distortion() {
+    // A bumpy sphere's charts bend angles unevenly: with the share limit off, one chart
+    // holds more of the mesh's mean angle distortion than the limit allows; with it on, that
+    // chart is split (or slit) until none does, and the mesh's mean distortion falls.
+    let asset = asset_of(
+        "bumpy-sphere.obj",
+        unfold::mesh::primitives::cube_sphere(24, 0.15),
+    );
+    let share = 0.004;
+    let held = |s: &unfold::pipeline::UnwrapSummary| {
+        s.chart_table
+            .iter()
+            .map(|row| (row.conformal_mean.expect("every chart has area") - 1.0) * row.area_share)
+            .fold(0.0, f64::max)
+    };
+    let off = unwrap_with(&asset, |_| {});
+    let on = unwrap_with(&asset, |c| c.param.max_chart_conformal_share = share);
+    let mean = |s: &unfold::pipeline::UnwrapSummary| s.distortion.conformal_mean.unwrap();
+    assert!(
+        held(&off) > share,
+        "off: the worst chart holds {}",
+        held(&off)
+    );
+    assert!(
+        held(&on) <= share,
+        "on: the worst chart holds {}",
+        held(&on)
+    );
+    assert_eq!(on.fallback_charts, 0);
+    assert!(mean(&on) < mean(&off), "{} vs {}", mean(&on), mean(&off));
+    // Splits go where the distortion is: a few charts more, not every bent piece split.
+    assert!(
+        on.chart_table.len() <= off.chart_table.len() + 8,
+        "{} charts for {}",
+        on.chart_table.len(),
+        off.chart_table.len()
+    );
+}
