@@ -456,6 +456,16 @@ mod tests {
     }
 
     #[test]
+    fn the_low_distortion_preset_only_narrows_the_normal_cone() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/low-distortion.toml");
+        let cfg = Config::load(&path).unwrap();
+        assert_eq!(cfg.segment.max_angle, 60.0);
+        let mut expected = Config::default();
+        expected.segment.max_angle = 60.0;
+        assert_eq!(cfg, expected);
+    }
+
+    #[test]
     fn the_shipped_example_parses_and_matches_defaults() {
         let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/default.toml");
         let cfg = Config::load(&path).unwrap();

@@ -1229,3 +1229,30 @@ fn no_chart_holds_more_than_the_conformal_share_of_the_angle_distortion() {
         off.chart_table.len()
     );
 }
+
+#[test]
+fn the_low_distortion_preset_bends_and_stretches_less_than_the_defaults() {
+    let preset =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/low-distortion.toml");
+    let low = unfold::config::Config::load(&preset).expect("the preset parses");
+    let asset = asset_of(
+        "bumpy-sphere.obj",
+        unfold::mesh::primitives::cube_sphere(24, 0.15),
+    );
+    let default = unwrap_with(&asset, |_| {});
+    let lower = unwrap_with(&asset, |c| *c = low.clone());
+    let d = |s: &unfold::pipeline::UnwrapSummary| {
+        (
+            s.distortion.conformal_mean.unwrap(),
+            s.distortion.stretch_l2_per_chart.unwrap(),
+        )
+    };
+    let ((c0, l0), (c1, l1)) = (d(&default), d(&lower));
+    assert!(
+        c1 < c0,
+        "angle distortion {c1} with the preset, {c0} without"
+    );
+    assert!(l1 <= l0, "stretch {l1} with the preset, {l0} without");
+    assert!(lower.chart_table.len() > default.chart_table.len());
+    assert_eq!(lower.fallback_charts, 0);
+}
