@@ -13,6 +13,9 @@
 
 mod place;
 pub(crate) mod raster;
+mod rounding;
+
+pub use rounding::round_to_f32;
 
 use std::collections::BTreeMap;
 

@@ -200,8 +200,9 @@ pub fn in_shard(name: &str, k: u32, n: u32) -> bool {
 /// on while its iterations are fast. 32: invalid maps past the split depth are split at a
 /// pinch or crossing too, and splits for the limits and for repair count apart. 33: packing
 /// attempts double their step after a success. 34: a boundary vertex a rounding error from
-/// another boundary edge makes the map invalid.
-const OUTPUT_REVISION: u32 = 34;
+/// another boundary edge makes the map invalid. 35: UVs are rounded to f32 without turning a
+/// sliver over.
+const OUTPUT_REVISION: u32 = 35;
 
 /// The asset's content key: unfold's version, the run settings, the effective config, the
 /// input's bytes and those of the files a `.gltf` references. `None` if the input cannot be

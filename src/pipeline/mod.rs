@@ -314,7 +314,11 @@ pub fn unwrap_observed(
         })
         .collect();
     let atlas = pack::pack(&shapes, &cfg.pack)?;
-    let packed_uv = atlas.tiled_uv();
+    // Written as f32: rounded so that no sliver of a triangle turns over (see
+    // `pack::round_to_f32`).
+    let mut packed_uv = atlas.tiled_uv();
+    let chart_faces: Vec<&[[u32; 3]]> = flat.cut.charts.iter().map(|ch| &ch.faces[..]).collect();
+    pack::round_to_f32(&chart_faces, &mut packed_uv);
     let t4 = Instant::now();
     let out = param::output_mesh(
         mesh,
