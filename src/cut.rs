@@ -604,12 +604,26 @@ fn farthest_path_cut(surface: &Surface, faces: &[[u32; 3]], vs: &[u32], twin: &[
     let (d0, _) = sweep(0);
     let a = far(&d0);
     let (d1, via) = sweep(a);
-    let mut v = far(&d1);
+    let end = far(&d1);
+    let mut v = end;
     let mut path = Vec::new();
     while v != a && via[v as usize] != NONE {
         let h = via[v as usize];
         path.push(h.min(twin[h as usize]));
         v = topology::endpoints(faces, h).0;
+    }
+    // A cut of one edge opens nothing: each end meets one cut edge, so no vertex splits and
+    // the edge closes up again. On a closed chart whose farthest vertices are neighbours (a
+    // tetrahedron, which capping charts with `max_charts` can leave whole), the path goes on
+    // one more edge from its far end, which that end then splits along.
+    if path.len() == 1
+        && let Some(h) = out[end as usize]
+            .iter()
+            .copied()
+            .filter(|&h| topology::endpoints(faces, h).1 != a)
+            .min_by_key(|&h| topology::endpoints(faces, h).1)
+    {
+        path.push(h.min(twin[h as usize]));
     }
     path
 }
@@ -736,5 +750,25 @@ mod tests {
         assert!(c.interior_cuts > 0);
         let (s, t) = surface_of(&primitives::genus2(24));
         assert_disks(&cut(&s, &t, &one_chart(s.faces.len())).unwrap());
+    }
+
+    #[test]
+    fn a_whole_tetrahedron_becomes_a_disk() {
+        // Its two farthest vertices share an edge: cut along that edge alone, it stayed closed.
+        let m = crate::mesh::Mesh::from_triangles(
+            vec![
+                [0.0, 0.0, 0.0],
+                [1.0, 0.0, 0.0],
+                [0.0, 1.0, 0.0],
+                [0.0, 0.0, 1.0],
+            ],
+            vec![[0, 2, 1], [0, 1, 3], [1, 2, 3], [0, 3, 2]],
+            "",
+        );
+        let (s, t) = surface_of(&m);
+        assert!(t.components[0].boundary_loops == 0 && t.components[0].genus == 0);
+        let c = cut(&s, &t, &one_chart(s.faces.len())).unwrap();
+        assert_disks(&c);
+        assert_eq!(c.interior_cuts, 2);
     }
 }
