@@ -635,8 +635,17 @@ pub fn flatten_with(
                 })
                 .flatten();
             let small = ch.face_surface.len() <= SMALL_SPLIT_FACES;
+            // Past the cap with no defect to split at, a piece goes to the mean-value map; one
+            // that map cannot flatten either (its far end squeezed below the degenerate area)
+            // is split on, and its pieces only shrink, so this ends. Capping to `max_charts`
+            // merges and re-splits charts, and the depth the merged faces carry runs out: with
+            // max_charts = 5, CGAL's bull and femur each kept a piece of 1000 faces whose LSCM
+            // map flipped and whose mean-value map had degenerate triangles, and failed.
+            let hopeless =
+                || attempt(surface, ch, Method::MeanValue, cfg).is_none_or(|a| !a.check.is_valid());
             let can_split =
-                (d < MAX_SPLIT_DEPTH || defect.is_some() || small) && ch.face_surface.len() > 1;
+                (d < MAX_SPLIT_DEPTH || defect.is_some() || small || (r.is_none() && hopeless()))
+                    && ch.face_surface.len() > 1;
             if can_split || r.is_none() {
                 for &f in &ch.face_surface {
                     repaired_initial[initial.face_chart[f as usize] as usize] = true;
