@@ -201,7 +201,8 @@ pub fn in_shard(name: &str, k: u32, n: u32) -> bool {
 /// pinch or crossing too, and splits for the limits and for repair count apart. 33: packing
 /// attempts double their step after a success. 34: a boundary vertex a rounding error from
 /// another boundary edge makes the map invalid. 35: UVs are rounded to f32 without turning a
-/// sliver over.
+/// sliver over; a closed tetrahedral chart is cut open; a piece no map flattens past the split
+/// depth is split on (assets that failed with these now succeed).
 const OUTPUT_REVISION: u32 = 35;
 
 /// The asset's content key: unfold's version, the run settings, the effective config, the
