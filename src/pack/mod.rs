@@ -675,8 +675,7 @@ pub fn pack(charts: &[ChartShape], cfg: &PackConfig) -> Result<Atlas, PackError>
     let n = cfg.resolution;
     let turns: Vec<Vec<f64>> = charts.iter().map(|s| angles(s, cfg.rotate)).collect();
     let areas: Vec<f64> = charts.iter().map(area).collect();
-    let mut order: Vec<usize> = (0..charts.len()).collect();
-    order.sort_by(|&a, &b| areas[b].total_cmp(&areas[a]).then(a.cmp(&b)));
+    let order = area_order(charts);
     let does_not_fit = PackError::DoesNotFit {
         charts: charts.len(),
         resolution: n,
@@ -782,56 +781,123 @@ pub fn pack(charts: &[ChartShape], cfg: &PackConfig) -> Result<Atlas, PackError>
                     Err(_) => hi = mid,
                 }
             }
-            // The search's packings all follow one greedy order. Just above its scale a
-            // packing fails at one chart that found no place, with room left on the page in
-            // pieces the charts before it cut up; placed earlier, it often takes one of them
-            // whole. Each attempt packs a step above the best scale so far with the order the
-            // failures taught: the failing chart moves halfway to the front. Failed attempts
-            // at one scale share their charts' rasters and the layouts of the order's
-            // unchanged first half.
-            //
-            // With many charts an attempt fails late and costs nearly a whole packing while it
-            // moves little, so all attempts together place at most ATTEMPT_CHARTS charts each.
-            let mut order = order.clone();
-            let mut step = ATTEMPT_STEP;
-            let mut t = best.0 * step;
-            let mut packer = Packer::new(charts, &turns, t, 1, cfg, true);
-            let (mut work, budget) = (0, cfg.attempts as usize * ATTEMPT_CHARTS);
-            let mut failed_in_a_row = 0;
-            for _ in 0..cfg.attempts {
-                if work + packer.placed >= budget || failed_in_a_row >= ATTEMPT_PATIENCE {
-                    break;
-                }
-                match packer.place(&order) {
-                    Ok(layout) => {
-                        failed_in_a_row = 0;
-                        work += packer.placed;
-                        best = (t, packer.finish(layout));
-                        // A success says the step undershot: the next one is twice as
-                        // large (see ATTEMPT_STEP), and a failure goes back to the first.
-                        step *= step;
-                        t = best.0 * step;
-                        packer = Packer::new(charts, &turns, t, 1, cfg, true);
-                    }
-                    Err(c) => {
-                        failed_in_a_row += 1;
-                        promote(&mut order, c);
-                        if step > ATTEMPT_STEP {
-                            step = ATTEMPT_STEP;
-                            t = best.0 * step;
-                            work += packer.placed;
-                            packer = Packer::new(charts, &turns, t, 1, cfg, true);
-                        }
-                    }
-                }
-            }
-            best
+            let (scale, above) = attempt_denser(charts, &turns, &order, best.0, cfg);
+            above.map_or(best, |layout| (scale, layout))
         }
     };
+    Ok(assemble(charts, scale, &oriented, &spots, n))
+}
+
+/// Packs the charts denser than `than` texels per unit (which some packing reached), by the
+/// attempts [`pack`] makes after its search; `None` when none of them fits. A caller weighing
+/// two chart sets (a chart whole or cut in two) packs the second only where it could win,
+/// without a search of its own.
+pub fn pack_denser(
+    charts: &[ChartShape],
+    cfg: &PackConfig,
+    than: f64,
+) -> Result<Option<Atlas>, PackError> {
+    if cfg.resolution == 0 {
+        return Err(PackError::ZeroResolution);
+    }
+    if cfg.texels_per_unit.is_some() || charts.is_empty() {
+        return Ok(None);
+    }
+    if let Some((chart, s)) = charts
+        .iter()
+        .enumerate()
+        .find(|(_, s)| !(s.density.is_finite() && s.density > 0.0))
+    {
+        return Err(PackError::BadDensity {
+            chart,
+            density: s.density,
+        });
+    }
+    let turns: Vec<Vec<f64>> = charts.iter().map(|s| angles(s, cfg.rotate)).collect();
+    let order = area_order(charts);
+    let (scale, above) = attempt_denser(charts, &turns, &order, than, cfg);
+    Ok(above.map(|(oriented, spots)| assemble(charts, scale, &oriented, &spots, cfg.resolution)))
+}
+
+/// Charts largest first (ties by index).
+fn area_order(charts: &[ChartShape]) -> Vec<usize> {
+    let areas: Vec<f64> = charts.iter().map(area).collect();
+    let mut order: Vec<usize> = (0..charts.len()).collect();
+    order.sort_by(|&a, &b| areas[b].total_cmp(&areas[a]).then(a.cmp(&b)));
+    order
+}
+
+/// A layout: each chart's orientation and place.
+type Placed = (Vec<Oriented>, Vec<Spot>);
+
+/// Up to `cfg.attempts` packings above `scale` (see inside); the densest that fit, with its
+/// scale (`scale` itself and `None` when none did).
+fn attempt_denser(
+    charts: &[ChartShape],
+    turns: &[Vec<f64>],
+    order: &[usize],
+    scale: f64,
+    cfg: &PackConfig,
+) -> (f64, Option<Placed>) {
+    let mut best: (f64, Option<Placed>) = (scale, None);
+    // The search's packings all follow one greedy order. Just above its scale a
+    // packing fails at one chart that found no place, with room left on the page in
+    // pieces the charts before it cut up; placed earlier, it often takes one of them
+    // whole. Each attempt packs a step above the best scale so far with the order the
+    // failures taught: the failing chart moves halfway to the front. Failed attempts
+    // at one scale share their charts' rasters and the layouts of the order's
+    // unchanged first half.
+    //
+    // With many charts an attempt fails late and costs nearly a whole packing while it
+    // moves little, so all attempts together place at most ATTEMPT_CHARTS charts each.
+    let mut order = order.to_vec();
+    let mut step = ATTEMPT_STEP;
+    let mut t = best.0 * step;
+    let mut packer = Packer::new(charts, turns, t, 1, cfg, true);
+    let (mut work, budget) = (0, cfg.attempts as usize * ATTEMPT_CHARTS);
+    let mut failed_in_a_row = 0;
+    for _ in 0..cfg.attempts {
+        if work + packer.placed >= budget || failed_in_a_row >= ATTEMPT_PATIENCE {
+            break;
+        }
+        match packer.place(&order) {
+            Ok(layout) => {
+                failed_in_a_row = 0;
+                work += packer.placed;
+                best = (t, Some(packer.finish(layout)));
+                // A success says the step undershot: the next one is twice as
+                // large (see ATTEMPT_STEP), and a failure goes back to the first.
+                step *= step;
+                t = best.0 * step;
+                packer = Packer::new(charts, turns, t, 1, cfg, true);
+            }
+            Err(c) => {
+                failed_in_a_row += 1;
+                promote(&mut order, c);
+                if step > ATTEMPT_STEP {
+                    step = ATTEMPT_STEP;
+                    t = best.0 * step;
+                    work += packer.placed;
+                    packer = Packer::new(charts, turns, t, 1, cfg, true);
+                }
+            }
+        }
+    }
+    best
+}
+
+/// The atlas of a layout at `scale`.
+fn assemble(
+    charts: &[ChartShape],
+    scale: f64,
+    oriented: &[Oriented],
+    spots: &[Spot],
+    n: u32,
+) -> Atlas {
     let inv = 1.0 / n as f64;
     let mut uv = Vec::with_capacity(charts.len());
     let mut placements = Vec::with_capacity(charts.len());
-    for ((o, sp), shape) in oriented.iter().zip(&spots).zip(charts) {
+    for ((o, sp), shape) in oriented.iter().zip(spots).zip(charts) {
         uv.push(
             (0..shape.uv.len() as u32)
                 .map(|v| {
@@ -850,12 +916,12 @@ pub fn pack(charts: &[ChartShape], cfg: &PackConfig) -> Result<Atlas, PackError>
         });
     }
     let pages = spots.iter().map(|s| s.page as u32 + 1).max().unwrap_or(1);
-    Ok(Atlas {
+    Atlas {
         uv,
         pages,
         texels_per_unit: scale,
         placements,
-    })
+    }
 }
 
 /// The scale at which the charts' footprints, each grown by its share of the padding (half
@@ -1048,6 +1114,17 @@ pub fn pockets(uv: &[[f64; 2]], boundary: &[u32]) -> Vec<(f64, f64)> {
             (area > 0.0).then_some((area, mouth))
         })
         .collect()
+}
+
+/// The convex hull of `points`, counter-clockwise.
+pub fn hull_points(points: &[[f64; 2]]) -> Vec<[f64; 2]> {
+    hull(points)
+}
+
+/// The turn (radians) that lays the points' minimum-area bounding rectangle along the axes,
+/// longer side along u.
+pub fn min_rect_angle_of(points: &[[f64; 2]]) -> f64 {
+    min_rect_angle(&hull(points))
 }
 
 /// The sides of the points' minimum-area bounding rectangle, longer first.
