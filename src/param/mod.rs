@@ -26,6 +26,7 @@
 mod absorb;
 mod adjacency;
 pub mod convex;
+pub mod halve;
 pub mod lscm;
 pub mod refine;
 mod slit;
@@ -257,6 +258,8 @@ pub struct Flattened {
     pub repaired_charts: usize,
     /// Charts that repair added.
     pub added_charts: usize,
+    /// Charts cut in two for packing ([`halve::halve`]), each adding one chart.
+    pub halved_charts: usize,
     /// Charts merged into a neighbour: small ones (`absorb_share`), and any over
     /// `max_charts`.
     pub absorbed_charts: usize,
@@ -870,6 +873,7 @@ pub fn flatten_with(
             checks,
             repaired_charts: repaired_initial.iter().filter(|&&r| r).count(),
             added_charts: added,
+            halved_charts: 0,
             absorbed_charts: absorbed,
         });
     }
