@@ -193,6 +193,14 @@ impl Config {
                 ),
             ));
         }
+        if self.pack.halve_charts > MAX_PACK_ATTEMPTS {
+            return Err(invalid(
+                "pack.halve_charts",
+                &format!(
+                    "must be at most {MAX_PACK_ATTEMPTS} (each try can cost a packing of every chart)"
+                ),
+            ));
+        }
         Ok(())
     }
 }
@@ -435,6 +443,10 @@ mod tests {
         ] {
             let e = err(&format!("[param]\n{key} = {bad}\n"));
             assert!(e.contains(&format!("param.{key}")), "{e}");
+        }
+        for (key, bad) in [("attempts", "1001"), ("halve_charts", "1001")] {
+            let e = err(&format!("[pack]\n{key} = {bad}\n"));
+            assert!(e.contains(&format!("pack.{key}")), "{e}");
         }
         // 0 is "off" for both limits.
         let ok = "[param]\nmax_chart_stretch = 0.0\nmax_chart_conformal = 0.0\n";

@@ -63,6 +63,10 @@ pub struct PackConfig {
     /// Packings tried above the largest scale the search found, each placing the chart the
     /// last one failed on earlier in the order.
     pub attempts: u32,
+    /// Charts the pipeline tries cutting in two for a denser atlas (those whose straight cut
+    /// saves the most convex-hull area; each kept only when the pieces pack denser). 0 turns
+    /// it off.
+    pub halve_charts: u32,
     /// Texel density multipliers by material name: a chart of a material listed here gets
     /// that many times the atlas's texels per unit of length (a face, a logo or a hero prop's
     /// visible side sharper than the rest, the underside coarser). Charts never cross
@@ -82,6 +86,7 @@ impl Default for PackConfig {
             max_atlases: 1,
             block_align: false,
             attempts: 16,
+            halve_charts: 4,
             material_density: BTreeMap::new(),
         }
     }

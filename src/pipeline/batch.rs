@@ -202,8 +202,9 @@ pub fn in_shard(name: &str, k: u32, n: u32) -> bool {
 /// attempts double their step after a success. 34: a boundary vertex a rounding error from
 /// another boundary edge makes the map invalid. 35: UVs are rounded to f32 without turning a
 /// sliver over; a closed tetrahedral chart is cut open; a piece no map flattens past the split
-/// depth is split on (assets that failed with these now succeed).
-const OUTPUT_REVISION: u32 = 35;
+/// depth is split on (assets that failed with these now succeed). 36: charts are cut in two
+/// where the pieces pack denser (`[pack] halve_charts`).
+const OUTPUT_REVISION: u32 = 36;
 
 /// The asset's content key: unfold's version, the run settings, the effective config, the
 /// input's bytes and those of the files a `.gltf` references. `None` if the input cannot be

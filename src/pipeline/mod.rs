@@ -6,15 +6,16 @@ pub mod batch;
 
 use std::time::Instant;
 
+use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::config::Config;
-use crate::mesh::clean::{self, CleanError};
+use crate::mesh::clean::{self, CleanError, Surface};
 use crate::mesh::topology::{Topology, TopologyError};
 use crate::mesh::{Asset, Mesh, OutputMesh};
 use crate::metrics::{self, Distortion};
 use crate::pack::{self, PackError};
-use crate::param::{self, Method, ParamError};
+use crate::param::{self, Flattened, Method, ParamError};
 use crate::report::ChartSummary;
 use crate::segment;
 
@@ -65,6 +66,9 @@ pub struct UnwrapSummary {
     pub repaired_charts: usize,
     /// Charts repair added.
     pub added_charts: usize,
+    /// Charts cut in two after flattening because the pieces pack denser
+    /// (`[pack] halve_charts`); each adds one chart.
+    pub halved_charts: usize,
     /// Charts merged into a neighbour once repair was done: small ones (`absorb_share`),
     /// and any over `[segment] max_charts`.
     pub absorbed_charts: usize,
@@ -265,6 +269,84 @@ impl Unwrapped {
     }
 }
 
+/// The packer's view of the flattened charts.
+fn chart_shapes<'a>(flat: &'a Flattened, density: &[f64]) -> Vec<pack::ChartShape<'a>> {
+    flat.uv
+        .iter()
+        .zip(&flat.cut.charts)
+        .zip(density.iter().copied())
+        .map(|((uv, ch), density)| pack::ChartShape {
+            uv,
+            faces: &ch.faces,
+            boundary: &ch.boundary,
+            density,
+        })
+        .collect()
+}
+
+/// Cuts charts in two where that packs the atlas denser: up to `cfg.halve_charts` charts
+/// whose straight cut saves the most convex-hull area ([`param::halve::best_cut`]; a C- or
+/// L-shaped chart keeps the packer from using what it encloses), each kept when the pieces
+/// pack denser than the atlas so far ([`pack::pack_denser`]), never past `[segment]
+/// max_charts`. The pieces keep their maps, so distortion does not change at all; the cut adds
+/// a seam and a chart.
+fn halve_for_packing(
+    mesh: &Mesh,
+    surface: &Surface,
+    topo: &Topology,
+    packed: Packed,
+    max_charts: u32,
+    cfg: &pack::PackConfig,
+) -> Result<Packed, PipelineError> {
+    if cfg.halve_charts == 0 || cfg.texels_per_unit.is_some() {
+        return Ok(packed);
+    }
+    let mut cuts: Vec<(f64, usize, Vec<usize>)> = packed
+        .flat
+        .cut
+        .charts
+        .par_iter()
+        .zip(&packed.flat.uv)
+        .enumerate()
+        .filter_map(|(c, (m, uv))| param::halve::best_cut(m, uv).map(|(s, saved)| (saved, c, s)))
+        .filter(|cut| cut.0 > 0.0)
+        .collect();
+    // Most hull area saved first; ties by chart.
+    cuts.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+    let mut best = packed;
+    for (_, c, side) in cuts.into_iter().take(cfg.halve_charts as usize) {
+        if max_charts > 0 && best.flat.cut.charts.len() >= max_charts as usize {
+            break;
+        }
+        // Pieces keep the chart's id and the next free one, so the charts still to try keep
+        // theirs.
+        let Some(flat) = param::halve::halve(&best.flat, &topo.twin, c, &side) else {
+            continue;
+        };
+        let (density, _) = chart_densities(mesh, surface, &flat.cut.charts, &cfg.material_density);
+        let denser = pack::pack_denser(
+            &chart_shapes(&flat, &density),
+            cfg,
+            best.atlas.texels_per_unit,
+        )?;
+        if let Some(atlas) = denser {
+            best = Packed {
+                flat,
+                atlas,
+                density,
+            };
+        }
+    }
+    Ok(best)
+}
+
+/// Flattened charts as packed: the atlas and each chart's density multiplier.
+struct Packed {
+    flat: Flattened,
+    atlas: pack::Atlas,
+    density: Vec<f64>,
+}
+
 /// Unwraps one asset with `cfg`.
 pub fn unwrap(asset: &Asset, cfg: &Config) -> Result<Unwrapped, PipelineError> {
     unwrap_observed(asset, cfg, &|_| {})
@@ -301,19 +383,23 @@ pub fn unwrap_observed(
     let t3 = Instant::now();
     let (density, unknown_materials) =
         chart_densities(mesh, &surface, &flat.cut.charts, &cfg.pack.material_density);
-    let shapes: Vec<pack::ChartShape> = flat
-        .uv
-        .iter()
-        .zip(&flat.cut.charts)
-        .zip(density.iter().copied())
-        .map(|((uv, ch), density)| pack::ChartShape {
-            uv,
-            faces: &ch.faces,
-            boundary: &ch.boundary,
+    let atlas = pack::pack(&chart_shapes(&flat, &density), &cfg.pack)?;
+    let Packed {
+        flat,
+        atlas,
+        density,
+    } = halve_for_packing(
+        mesh,
+        &surface,
+        &topo,
+        Packed {
+            flat,
+            atlas,
             density,
-        })
-        .collect();
-    let atlas = pack::pack(&shapes, &cfg.pack)?;
+        },
+        cfg.segment.max_charts,
+        &cfg.pack,
+    )?;
     // Written as f32: rounded so that no sliver of a triangle turns over (see
     // `pack::round_to_f32`).
     let mut packed_uv = atlas.tiled_uv();
@@ -431,6 +517,7 @@ pub fn unwrap_observed(
             charts: chart_summary,
             repaired_charts: flat.repaired_charts,
             added_charts: flat.added_charts,
+            halved_charts: flat.halved_charts,
             absorbed_charts: flat.absorbed_charts,
             fallback_charts,
             distortion,

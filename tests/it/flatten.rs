@@ -622,6 +622,56 @@ fn assert_packs_denser(
 }
 
 #[test]
+fn charts_cut_for_packing_keep_their_maps_and_fill_the_atlas_better() {
+    // A cut is kept only where the pieces pack denser, and the pieces keep their UVs: the
+    // atlas fills better and every distortion measure stays what it was (to the f32
+    // rounding of the written UVs, which the new placement changes).
+    let mut gained = 0;
+    for name in ["fandisk.obj", "teapot.obj", "beetle-alt.obj"] {
+        let asset = load(&corpus(name));
+        let run = |halve: u32, max_charts: u32| {
+            unwrap_with(&asset, |cfg| {
+                cfg.pack.halve_charts = halve;
+                cfg.segment.max_charts = max_charts;
+            })
+        };
+        let (whole, halved) = (run(0, 0), run(4, 0));
+        assert_eq!(whole.halved_charts, 0);
+        assert_eq!(
+            halved.charts.charts,
+            whole.charts.charts + halved.halved_charts,
+            "{name}"
+        );
+        assert!(halved.utilization >= whole.utilization, "{name}");
+        if halved.halved_charts > 0 {
+            gained += 1;
+            assert!(halved.utilization > whole.utilization, "{name}");
+            assert!(
+                halved.charts.seam_length > whole.charts.seam_length,
+                "{name}"
+            );
+        }
+        let (a, b) = (&whole.distortion, &halved.distortion);
+        for (m, x, y) in [
+            ("L2", a.stretch_l2_per_chart, b.stretch_l2_per_chart),
+            ("conformal", a.conformal_mean, b.conformal_mean),
+        ] {
+            let (x, y) = (x.expect("measured"), y.expect("measured"));
+            assert!(
+                (x - y).abs() < 1e-5 * x,
+                "{name} {m}: {x} whole, {y} halved"
+            );
+        }
+        assert_eq!(b.flipped_faces, 0, "{name}");
+        // A cap on the chart count holds against the cuts.
+        let cap = whole.charts.charts as u32;
+        let capped = run(4, cap);
+        assert!(capped.charts.charts <= cap as usize, "{name}");
+    }
+    assert!(gained > 0, "no cut kept on any of three meshes");
+}
+
+#[test]
 fn a_sprawling_ring_is_split_so_the_atlas_fills_better() {
     // A thin dished washer, opened by a cut into a C that fills little of its bounding square.
     // Split, its pieces pack far more densely; without the rule it stays whole.
@@ -629,11 +679,13 @@ fn a_sprawling_ring_is_split_so_the_atlas_fills_better() {
     let path = dir.join("washer.obj");
     std::fs::write(&path, washer(96, 1.0, 1.12)).unwrap();
     let asset = load(&path);
-    // The ring also wraps around a hole: the pocket rule is off, this is the fill rule's test.
+    // The ring also wraps around a hole: the pocket rule is off, and so are the packer's
+    // cuts (which find the C too); this is the fill rule's test.
     let run = |fill: f64| {
         unwrap_with(&asset, |cfg| {
             cfg.param.sprawl_fill = fill;
             cfg.param.sprawl_pocket = 0.0;
+            cfg.pack.halve_charts = 0;
         })
     };
     let (whole, split) = (run(0.0), run(0.4));
@@ -656,7 +708,13 @@ fn rings_around_holes_are_split_though_they_fill_their_squares() {
         "torus.obj",
         unfold::mesh::primitives::torus(1.0, 0.35, 48, 24),
     );
-    let run = |pocket: f64| unwrap_with(&asset, |cfg| cfg.param.sprawl_pocket = pocket);
+    // The packer's cuts, which find the rings too, are off: this is the pocket rule's test.
+    let run = |pocket: f64| {
+        unwrap_with(&asset, |cfg| {
+            cfg.param.sprawl_pocket = pocket;
+            cfg.pack.halve_charts = 0;
+        })
+    };
     let (whole, split) = (run(0.0), run(0.25));
     assert!(
         (whole.charts.charts + 1..=whole.charts.charts + 6).contains(&split.charts.charts),
@@ -691,9 +749,11 @@ fn a_strip_longer_than_the_page_is_wide_is_cut_into_pieces_that_stack() {
     let path = dir.join("strip.obj");
     std::fs::write(&path, text).unwrap();
     let asset = load(&path);
+    // The packer's cuts, which shorten the strip too, are off: this is the length rule's test.
     let run = |max_len: f64| {
         let mut cfg = unfold::config::Config::default();
         cfg.param.max_chart_length = max_len;
+        cfg.pack.halve_charts = 0;
         unfold::pipeline::unwrap(&asset, &cfg)
             .expect("unwraps")
             .summary
