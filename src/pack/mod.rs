@@ -664,19 +664,7 @@ impl<'a> Packer<'a> {
 
 /// Packs charts (UVs at 3D scale, as [`crate::param::flatten`] returns them).
 pub fn pack(charts: &[ChartShape], cfg: &PackConfig) -> Result<Atlas, PackError> {
-    if cfg.resolution == 0 {
-        return Err(PackError::ZeroResolution);
-    }
-    if let Some((chart, s)) = charts
-        .iter()
-        .enumerate()
-        .find(|(_, s)| !(s.density.is_finite() && s.density > 0.0))
-    {
-        return Err(PackError::BadDensity {
-            chart,
-            density: s.density,
-        });
-    }
+    check_inputs(charts, cfg)?;
     let n = cfg.resolution;
     let turns: Vec<Vec<f64>> = charts.iter().map(|s| angles(s, cfg.rotate)).collect();
     let areas: Vec<f64> = charts.iter().map(area).collect();
@@ -802,11 +790,20 @@ pub fn pack_denser(
     cfg: &PackConfig,
     than: f64,
 ) -> Result<Option<Atlas>, PackError> {
-    if cfg.resolution == 0 {
-        return Err(PackError::ZeroResolution);
-    }
+    check_inputs(charts, cfg)?;
     if cfg.texels_per_unit.is_some() || charts.is_empty() {
         return Ok(None);
+    }
+    let turns: Vec<Vec<f64>> = charts.iter().map(|s| angles(s, cfg.rotate)).collect();
+    let order = area_order(charts);
+    let (scale, above) = attempt_denser(charts, &turns, &order, than, cfg);
+    Ok(above.map(|(oriented, spots)| assemble(charts, scale, &oriented, &spots, cfg.resolution)))
+}
+
+/// A page with no texels, or a chart density that scales nothing, is no packing problem.
+fn check_inputs(charts: &[ChartShape], cfg: &PackConfig) -> Result<(), PackError> {
+    if cfg.resolution == 0 {
+        return Err(PackError::ZeroResolution);
     }
     if let Some((chart, s)) = charts
         .iter()
@@ -818,10 +815,7 @@ pub fn pack_denser(
             density: s.density,
         });
     }
-    let turns: Vec<Vec<f64>> = charts.iter().map(|s| angles(s, cfg.rotate)).collect();
-    let order = area_order(charts);
-    let (scale, above) = attempt_denser(charts, &turns, &order, than, cfg);
-    Ok(above.map(|(oriented, spots)| assemble(charts, scale, &oriented, &spots, cfg.resolution)))
+    Ok(())
 }
 
 /// Charts largest first (ties by index).
