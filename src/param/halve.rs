@@ -51,7 +51,6 @@ fn piece(mesh: &ChartMesh, uv: &[[f64; 2]], keep: &[usize]) -> Option<(ChartMesh
         }
     }
     edges.sort_unstable();
-    let has = |a: u32, b: u32| edges.binary_search_by(|e| (e.0, e.1).cmp(&(a, b))).is_ok();
     let mut next = vec![NONE; nv];
     let mut boundary_edges = 0usize;
     let mut parent: Vec<u32> = (0..faces.len() as u32).collect();
@@ -94,7 +93,7 @@ fn piece(mesh: &ChartMesh, uv: &[[f64; 2]], keep: &[usize]) -> Option<(ChartMesh
     }
     let undirected = (edges.len() + boundary_edges) / 2;
     let euler = nv as i64 - undirected as i64 + faces.len() as i64;
-    if boundary.len() != boundary_edges || euler != 1 || !has(start, boundary[1 % boundary.len()]) {
+    if boundary.len() != boundary_edges || euler != 1 {
         return None;
     }
     let face_surface = keep.iter().map(|&f| mesh.face_surface[f]).collect();
