@@ -284,7 +284,8 @@ fn chart_shapes<'a>(flat: &'a Flattened, density: &[f64]) -> Vec<pack::ChartShap
         .collect()
 }
 
-/// Cuts charts in two where that packs the atlas denser: up to `cfg.halve_charts` charts
+/// Cuts charts in two where that packs the atlas denser (atlases of up to
+/// [`HALVE_MAX_CHARTS`] charts): up to `cfg.halve_charts` charts
 /// whose straight cut saves the most convex-hull area ([`param::halve::best_cut`]; a C- or
 /// L-shaped chart keeps the packer from using what it encloses), each kept when the pieces
 /// pack denser than the atlas so far ([`pack::pack_denser`]), never past `[segment]
@@ -298,7 +299,10 @@ fn halve_for_packing(
     max_charts: u32,
     cfg: &pack::PackConfig,
 ) -> Result<Packed, PipelineError> {
-    if cfg.halve_charts == 0 || cfg.texels_per_unit.is_some() {
+    if cfg.halve_charts == 0
+        || cfg.texels_per_unit.is_some()
+        || packed.flat.cut.charts.len() > HALVE_MAX_CHARTS
+    {
         return Ok(packed);
     }
     let mut cuts: Vec<(f64, usize, Vec<usize>)> = packed
@@ -339,6 +343,13 @@ fn halve_for_packing(
     }
     Ok(best)
 }
+
+/// Atlases of more charts than this are not cut for packing: one chart's cut moves little of
+/// such a layout, and each try costs a packing of every chart. Measured on CGAL's demo meshes:
+/// the 7 of 134-460 charts gained 0.17 points of utilization on average (5 of them none) for
+/// 1.1-2.9 s more pack time each, and DamagedHelmet (874 charts) nothing for 2.8 s; those of
+/// 41-128 charts 1.2 points for 1.5 s, those of up to 40 charts 4.8 points for 0.4 s.
+const HALVE_MAX_CHARTS: usize = 128;
 
 /// Flattened charts as packed: the atlas and each chart's density multiplier.
 struct Packed {
