@@ -158,7 +158,7 @@ pub fn best_cut(mesh: &ChartMesh, uv: &[[f64; 2]]) -> Option<(Vec<usize>, f64)> 
     })
 }
 
-/// Stations along each axis a cut is tried at: every eighth of the chart's extent.
+/// Stations along each axis a cut is tried at: every sixteenth of the chart's extent.
 const STATIONS: usize = 16;
 
 /// `flat` with chart `c` cut in two: the local faces `side` become a new chart (the last),
