@@ -517,6 +517,10 @@ pub fn flatten_with(
     // within the limits, so it is not split (see below).
     let mut slit_cache: crate::hash::FastMap<Vec<u32>, Option<slit::Slit>> =
         crate::hash::FastMap::default();
+    // Mean-value maps already made of charts whose LSCM map is invalid past the split depth,
+    // by their faces: the same map is the chart's fallback if it stays whole.
+    let mut mean_value_cache: crate::hash::FastMap<Vec<u32>, Option<Attempt>> =
+        crate::hash::FastMap::default();
     loop {
         let c = cut::cut_cached(surface, topo, &labels, &mut cut_cache)?;
         labels = cut::connected_charts(&topo.twin, &labels);
@@ -644,8 +648,13 @@ pub fn flatten_with(
             // merges and re-splits charts, and the depth the merged faces carry runs out: with
             // max_charts = 5, CGAL's bull and femur each kept a piece of 1000 faces whose LSCM
             // map flipped and whose mean-value map had degenerate triangles, and failed.
-            let hopeless =
-                || attempt(surface, ch, Method::MeanValue, cfg).is_none_or(|a| !a.check.is_valid());
+            let mut hopeless = || {
+                mean_value_cache
+                    .entry(ch.face_surface.clone())
+                    .or_insert_with(|| attempt(surface, ch, Method::MeanValue, cfg))
+                    .as_ref()
+                    .is_none_or(|a| !a.check.is_valid())
+            };
             let can_split =
                 (d < MAX_SPLIT_DEPTH || defect.is_some() || small || (r.is_none() && hopeless()))
                     && ch.face_surface.len() > 1;
@@ -786,7 +795,10 @@ pub fn flatten_with(
             |(ch, _)| ch.faces.len(),
             |_, (ch, r)| {
                 if r.is_none() {
-                    attempt(surface, ch, Method::MeanValue, cfg)
+                    match mean_value_cache.get(&ch.face_surface) {
+                        Some(made) => made.clone(),
+                        None => attempt(surface, ch, Method::MeanValue, cfg),
+                    }
                 } else {
                     None
                 }
