@@ -668,7 +668,7 @@ pub fn pack(charts: &[ChartShape], cfg: &PackConfig) -> Result<Atlas, PackError>
     let n = cfg.resolution;
     let turns: Vec<Vec<f64>> = charts.iter().map(|s| angles(s, cfg.rotate)).collect();
     let areas: Vec<f64> = charts.iter().map(area).collect();
-    let order = area_order(charts);
+    let order = area_order(&areas);
     let does_not_fit = PackError::DoesNotFit {
         charts: charts.len(),
         resolution: n,
@@ -795,7 +795,8 @@ pub fn pack_denser(
         return Ok(None);
     }
     let turns: Vec<Vec<f64>> = charts.iter().map(|s| angles(s, cfg.rotate)).collect();
-    let order = area_order(charts);
+    let areas: Vec<f64> = charts.iter().map(area).collect();
+    let order = area_order(&areas);
     let (scale, above) = attempt_denser(charts, &turns, &order, than, cfg);
     Ok(above.map(|(oriented, spots)| assemble(charts, scale, &oriented, &spots, cfg.resolution)))
 }
@@ -818,10 +819,9 @@ fn check_inputs(charts: &[ChartShape], cfg: &PackConfig) -> Result<(), PackError
     Ok(())
 }
 
-/// Charts largest first (ties by index).
-fn area_order(charts: &[ChartShape]) -> Vec<usize> {
-    let areas: Vec<f64> = charts.iter().map(area).collect();
-    let mut order: Vec<usize> = (0..charts.len()).collect();
+/// Charts largest first (ties by index), by their `areas`.
+fn area_order(areas: &[f64]) -> Vec<usize> {
+    let mut order: Vec<usize> = (0..areas.len()).collect();
     order.sort_by(|&a, &b| areas[b].total_cmp(&areas[a]).then(a.cmp(&b)));
     order
 }
@@ -1012,7 +1012,7 @@ fn promote(order: &mut Vec<usize>, c: usize) {
 }
 
 /// Convex hull (Andrew's monotone chain), counter-clockwise, no collinear points.
-fn hull(points: &[[f64; 2]]) -> Vec<[f64; 2]> {
+pub(crate) fn hull(points: &[[f64; 2]]) -> Vec<[f64; 2]> {
     let mut p: Vec<[f64; 2]> = points.to_vec();
     p.sort_by(|a, b| a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1])));
     p.dedup();
@@ -1115,17 +1115,6 @@ pub fn pockets(uv: &[[f64; 2]], boundary: &[u32]) -> Vec<(f64, f64)> {
         .collect()
 }
 
-/// The convex hull of `points`, counter-clockwise.
-pub fn hull_points(points: &[[f64; 2]]) -> Vec<[f64; 2]> {
-    hull(points)
-}
-
-/// The turn (radians) that lays the points' minimum-area bounding rectangle along the axes,
-/// longer side along u.
-pub fn min_rect_angle_of(points: &[[f64; 2]]) -> f64 {
-    min_rect_angle(&hull(points))
-}
-
 /// The sides of the points' minimum-area bounding rectangle, longer first.
 pub fn min_rect(uv: &[[f64; 2]]) -> (f64, f64) {
     let h = hull(uv);
@@ -1138,7 +1127,7 @@ pub fn min_rect(uv: &[[f64; 2]]) -> (f64, f64) {
 
 /// The rotation angle giving the minimum-area bounding rectangle (an edge of the hull lies on
 /// the rectangle), normalised so the rectangle is at least as wide as tall.
-fn min_rect_angle(uv: &[[f64; 2]]) -> f64 {
+pub(crate) fn min_rect_angle(uv: &[[f64; 2]]) -> f64 {
     let h = hull(uv);
     if h.len() < 3 {
         return 0.0;

@@ -10,7 +10,7 @@ use crate::validate;
 
 /// Area of the convex hull of `points`.
 fn hull_area(points: &[[f64; 2]]) -> f64 {
-    let h = crate::pack::hull_points(points);
+    let h = crate::pack::hull(points);
     let n = h.len();
     if n < 3 {
         return 0.0;
@@ -113,7 +113,7 @@ fn piece(mesh: &ChartMesh, uv: &[[f64; 2]], keep: &[usize]) -> Option<(ChartMesh
 /// together; returned as the local faces on one side and the hull area it saves.
 pub fn best_cut(mesh: &ChartMesh, uv: &[[f64; 2]]) -> Option<(Vec<usize>, f64)> {
     let whole = hull_area(uv);
-    let ang = crate::pack::min_rect_angle_of(uv);
+    let ang = crate::pack::min_rect_angle(uv);
     let centroid: Vec<[f64; 2]> = mesh
         .faces
         .iter()
