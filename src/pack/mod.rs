@@ -1014,11 +1014,23 @@ fn promote(order: &mut Vec<usize>, c: usize) {
 /// Convex hull (Andrew's monotone chain), counter-clockwise, no collinear points.
 pub(crate) fn hull(points: &[[f64; 2]]) -> Vec<[f64; 2]> {
     let mut p: Vec<[f64; 2]> = points.to_vec();
-    p.sort_by(|a, b| a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1])));
+    p.sort_by(lexical);
+    hull_of_sorted(p)
+}
+
+/// Points in x-then-y order, the order [`hull_of_sorted`] takes.
+pub(crate) fn lexical(a: &[f64; 2], b: &[f64; 2]) -> std::cmp::Ordering {
+    a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1]))
+}
+
+/// [`hull`] of points already in [`lexical`] order: linear, for a caller taking the hulls of
+/// many subsets of one point set (sorted once, each subset filtered in order).
+pub(crate) fn hull_of_sorted(mut p: Vec<[f64; 2]>) -> Vec<[f64; 2]> {
     p.dedup();
     if p.len() < 3 {
         return p;
     }
+    // Its sort finds the points in order: one pass.
     hull_indices(&p).into_iter().map(|i| p[i]).collect()
 }
 

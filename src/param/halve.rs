@@ -8,9 +8,8 @@ use crate::cut::ChartMesh;
 use crate::mesh::topology::NONE;
 use crate::validate;
 
-/// Area of the convex hull of `points`.
-fn hull_area(points: &[[f64; 2]]) -> f64 {
-    let h = crate::pack::hull(points);
+/// Area of the convex hull `h` (counter-clockwise).
+fn hull_area(h: &[[f64; 2]]) -> f64 {
     let n = h.len();
     if n < 3 {
         return 0.0;
@@ -112,8 +111,13 @@ fn piece(mesh: &ChartMesh, uv: &[[f64; 2]], keep: &[usize]) -> Option<(ChartMesh
 /// long or short axis, at a few stations, the one leaving the least convex-hull area
 /// together; returned as the local faces on one side and the hull area it saves.
 pub fn best_cut(mesh: &ChartMesh, uv: &[[f64; 2]]) -> Option<(Vec<usize>, f64)> {
-    let whole = hull_area(uv);
+    let whole = hull_area(&crate::pack::hull(uv));
     let ang = crate::pack::min_rect_angle(uv);
+    // Each piece's hull is that of the vertices its faces use: the vertices sorted once, each
+    // piece's filtered in order, and a vertex is on the low side of a cut when its lowest
+    // face centroid is, on the high side when its highest is.
+    let mut sorted: Vec<usize> = (0..uv.len()).collect();
+    sorted.sort_by(|&a, &b| crate::pack::lexical(&uv[a], &uv[b]));
     let centroid: Vec<[f64; 2]> = mesh
         .faces
         .iter()
@@ -131,6 +135,17 @@ pub fn best_cut(mesh: &ChartMesh, uv: &[[f64; 2]]) -> Option<(Vec<usize>, f64)> 
             .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &x| {
                 (l.min(x), h.max(x))
             });
+        let mut reach = vec![(f64::INFINITY, f64::NEG_INFINITY); uv.len()];
+        for (f, &p) in mesh.faces.iter().zip(&proj) {
+            for &v in f {
+                let r = &mut reach[v as usize];
+                *r = (r.0.min(p), r.1.max(p));
+            }
+        }
+        let piece_hull = |on: &dyn Fn((f64, f64)) -> bool| {
+            let pts = sorted.iter().filter(|&&v| on(reach[v])).map(|&v| uv[v]);
+            hull_area(&crate::pack::hull_of_sorted(pts.collect()))
+        };
         for station in 1..STATIONS {
             let t = lo + (hi - lo) * station as f64 / STATIONS as f64;
             let (side, rest): (Vec<usize>, Vec<usize>) =
@@ -138,12 +153,7 @@ pub fn best_cut(mesh: &ChartMesh, uv: &[[f64; 2]]) -> Option<(Vec<usize>, f64)> 
             if side.is_empty() || rest.is_empty() {
                 continue;
             }
-            let corners = |fs: &[usize]| -> Vec<[f64; 2]> {
-                fs.iter()
-                    .flat_map(|&f| mesh.faces[f].map(|v| uv[v as usize]))
-                    .collect()
-            };
-            let saved = whole - hull_area(&corners(&side)) - hull_area(&corners(&rest));
+            let saved = whole - piece_hull(&|r| r.0 < t) - piece_hull(&|r| r.1 >= t);
             cuts.push((saved, side));
         }
     }
@@ -265,7 +275,7 @@ mod tests {
         let l = faces_where(&cells, |i, j| j < 3 || i < 3);
         let (chart, cuv) = piece(&mesh, &uv, &l).unwrap();
         let (side, saved) = best_cut(&chart, &cuv).unwrap();
-        let hull = hull_area(&cuv);
+        let hull = hull_area(&crate::pack::hull(&cuv));
         assert!((hull - 63.0).abs() < 1e-9, "{hull}");
         assert!(saved >= 15.0, "saved {saved} of {hull}");
         let mut in_side = vec![false; chart.faces.len()];
