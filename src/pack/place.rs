@@ -29,6 +29,48 @@ fn first_bit(row: &[u64], p: usize, flip: bool, n: i32) -> i32 {
     }
 }
 
+/// The highest set bit of `bits` in `[lo, hi)`.
+fn highest_bit_in(bits: &[u64], lo: usize, hi: usize) -> Option<usize> {
+    if lo >= hi {
+        return None;
+    }
+    let (wl, wh) = (lo / 64, (hi - 1) / 64);
+    for w in (wl..=wh).rev() {
+        let mut m = bits[w];
+        if w == wh && (hi - 1) % 64 < 63 {
+            m &= (1u64 << ((hi - 1) % 64 + 1)) - 1;
+        }
+        if w == wl {
+            m &= !0u64 << (lo % 64);
+        }
+        if m != 0 {
+            return Some(w * 64 + 63 - m.leading_zeros() as usize);
+        }
+    }
+    None
+}
+
+/// The lowest bit in `[lo, hi)` of `bits` (of its complement, with `flip`).
+fn lowest_bit_in(bits: &[u64], lo: usize, hi: usize, flip: bool) -> Option<usize> {
+    if lo >= hi {
+        return None;
+    }
+    let (wl, wh) = (lo / 64, (hi - 1) / 64);
+    for (w, &word) in bits.iter().enumerate().take(wh + 1).skip(wl) {
+        let mut m = if flip { !word } else { word };
+        if w == wl {
+            m &= !0u64 << (lo % 64);
+        }
+        if w == wh && (hi - 1) % 64 < 63 {
+            m &= (1u64 << ((hi - 1) % 64 + 1)) - 1;
+        }
+        if m != 0 {
+            return Some(w * 64 + m.trailing_zeros() as usize);
+        }
+    }
+    None
+}
+
 /// Footprint rows from which a search keeps the least gap over each window of page rows.
 const TALL: usize = 64;
 
@@ -62,6 +104,13 @@ pub(crate) struct Page {
     n: i32,
     words: usize,
     bits: Vec<u64>,
+    /// Per row, one bit per word of `bits`: set when that word has a taken texel (`occupied`),
+    /// when all its 64 are taken (`full`). A search testing a run of a wide footprint (a
+    /// thousand texels at 4096²) skips the words between the run's ends in one step.
+    occupied: Vec<u64>,
+    full: Vec<u64>,
+    /// Words of `occupied` and `full` per row.
+    summary_words: usize,
     /// Longest run of free texels per row: a row whose longest gap is shorter than a chart
     /// row's run cannot hold it anywhere, which rules most candidate rows out in O(1).
     gap: Vec<i32>,
@@ -81,6 +130,9 @@ impl Clone for Page {
             n: self.n,
             words: self.words,
             bits: self.bits.clone(),
+            occupied: self.occupied.clone(),
+            full: self.full.clone(),
+            summary_words: self.summary_words,
             gap: self.gap.clone(),
             floor: self.floor,
             work: self.work().into(),
@@ -107,10 +159,14 @@ impl Page {
 
     pub fn new(n: u32) -> Page {
         let words = (n as usize).div_ceil(64);
+        let summary_words = words.div_ceil(64);
         Page {
             n: n as i32,
             words,
             bits: vec![0; words * n as usize],
+            occupied: vec![0; summary_words * n as usize],
+            full: vec![0; summary_words * n as usize],
+            summary_words,
             gap: vec![n as i32; n as usize],
             floor: 0,
             work: 0.into(),
@@ -123,27 +179,34 @@ impl Page {
         &self.bits[s..s + self.words]
     }
 
+    fn summary<'s>(&self, of: &'s [u64], y: i32) -> &'s [u64] {
+        let s = y as usize * self.summary_words;
+        &of[s..s + self.summary_words]
+    }
+
     /// The last taken texel in `[a, b)` of row `y` (`0 ≤ a < b ≤ n`).
     fn last_taken(&self, y: i32, a: i32, b: i32) -> Option<i32> {
         let row = self.row(y);
         let (a, b) = (a as usize, b as usize);
         let (wa, wb) = (a / 64, (b - 1) / 64);
-        for w in (wa..=wb).rev() {
-            let mut m = row[w];
-            if w == wa {
-                m &= !0u64 << (a % 64);
-            }
-            if w == wb {
-                let top = (b - 1) % 64;
-                if top < 63 {
-                    m &= (1u64 << (top + 1)) - 1;
-                }
-            }
-            if m != 0 {
-                return Some((w * 64 + 63 - m.leading_zeros() as usize) as i32);
-            }
+        let last =
+            |w: usize, m: u64| (m != 0).then(|| (w * 64 + 63 - m.leading_zeros() as usize) as i32);
+        let top = (b - 1) % 64;
+        let below_b = if top < 63 {
+            (1u64 << (top + 1)) - 1
+        } else {
+            !0
+        };
+        let from_a = !0u64 << (a % 64);
+        if wa == wb {
+            return last(wa, row[wa] & from_a & below_b);
         }
-        None
+        last(wb, row[wb] & below_b)
+            .or_else(|| {
+                highest_bit_in(self.summary(&self.occupied, y), wa + 1, wb)
+                    .map(|w| (w * 64 + 63 - row[w].leading_zeros() as usize) as i32)
+            })
+            .or_else(|| last(wa, row[wa] & from_a))
     }
 
     /// The first bit at or after `p` in row `y` whose value is `taken`, or `n`.
@@ -151,7 +214,17 @@ impl Page {
         if p >= self.n {
             return self.n;
         }
-        first_bit(self.row(y), p as usize, !taken, self.n)
+        let (row, p) = (self.row(y), p as usize);
+        let word = |w: usize| if taken { row[w] } else { !row[w] };
+        let w = p / 64;
+        let m = word(w) & (!0u64 << (p % 64));
+        let at = |w: usize, m: u64| ((w * 64) as i32 + m.trailing_zeros() as i32).min(self.n);
+        if m != 0 {
+            return at(w, m);
+        }
+        // Words with a taken texel, or with a free one: those not full.
+        let summary = self.summary(if taken { &self.occupied } else { &self.full }, y);
+        lowest_bit_in(summary, w + 1, self.words, !taken).map_or(self.n, |w| at(w, word(w)))
     }
 
     /// Start of the first run of at least `len` free texels at or after `p` in row `y`.
@@ -176,8 +249,14 @@ impl Page {
             return;
         }
         let s = y as usize * self.words;
-        for x in a as usize..b as usize {
-            self.bits[s + x / 64] |= 1u64 << (x % 64);
+        let (a, b) = (a as usize, b as usize);
+        super::raster::set_range(&mut self.bits[s..s + self.words], a, b);
+        let t = y as usize * self.summary_words;
+        for w in a / 64..=(b - 1) / 64 {
+            self.occupied[t + w / 64] |= 1u64 << (w % 64);
+            if self.bits[s + w] == !0 {
+                self.full[t + w / 64] |= 1u64 << (w % 64);
+            }
         }
     }
 
@@ -333,7 +412,12 @@ impl Page {
                     }
                 }
                 for i in 0..widest.len() {
-                    let h = (i + hot) % widest.len();
+                    // (i + hot) mod len, without a division per row tested.
+                    let h = if i + hot >= widest.len() {
+                        i + hot - widest.len()
+                    } else {
+                        i + hot
+                    };
                     let k = widest[h].1 as usize;
                     let yy = y + runs.y0 + k as i32;
                     for &(a, b) in runs.row(k) {
@@ -733,6 +817,40 @@ mod tests {
             placed += 1;
         }
         assert!(placed > 4, "{placed}");
+    }
+
+    #[test]
+    fn row_queries_agree_with_reading_each_texel() {
+        // Wide enough for two summary words per row (66 words), with runs that fill whole
+        // words, end mid-word and cross word ends: the summaries must answer as the bits do.
+        let n = 4200;
+        let mut page = Page::new(n);
+        let mut r = crate::pack::tests::rng(11);
+        let rows = 6;
+        for _ in 0..120 {
+            let w = 1 + (r() * 700.0) as i32;
+            let x = (r() * (n as i32 - w) as f64) as i32;
+            let y = (r() * rows as f64) as i32;
+            page.insert(&Runs::from_rows(0, vec![vec![(0, w)]]), x, y);
+        }
+        let taken = |y: i32, x: i32| page.row(y)[x as usize / 64] >> (x % 64) & 1 == 1;
+        let mut full_words = 0;
+        for y in 0..rows {
+            full_words += page.row(y).iter().filter(|&&m| m == !0).count();
+            for _ in 0..400 {
+                let a = (r() * n as f64) as i32;
+                let b = (a + 1 + (r() * 2000.0) as i32).min(n as i32);
+                let want = (a..b).rev().find(|&x| taken(y, x));
+                assert_eq!(page.last_taken(y, a, b), want, "row {y} [{a}, {b})");
+                for t in [true, false] {
+                    let want = (a..n as i32)
+                        .find(|&x| taken(y, x) == t)
+                        .unwrap_or(n as i32);
+                    assert_eq!(page.next_bit(y, a, t), want, "row {y} from {a}, taken {t}");
+                }
+            }
+        }
+        assert!(full_words > 50, "{full_words}");
     }
 
     #[test]
