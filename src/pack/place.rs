@@ -210,6 +210,7 @@ impl Page {
     }
 
     /// The first bit at or after `p` in row `y` whose value is `taken`, or `n`.
+    #[inline]
     fn next_bit(&self, y: i32, p: i32, taken: bool) -> i32 {
         if p >= self.n {
             return self.n;
@@ -222,9 +223,15 @@ impl Page {
         if m != 0 {
             return at(w, m);
         }
-        // Words with a taken texel, or with a free one: those not full.
+        // Most runs end in the next word; past it, the summary of words with a taken texel,
+        // or with a free one (those not full).
+        match row.get(w + 1).map(|_| word(w + 1)) {
+            None => return self.n,
+            Some(m) if m != 0 => return at(w + 1, m),
+            Some(_) => {}
+        }
         let summary = self.summary(if taken { &self.occupied } else { &self.full }, y);
-        lowest_bit_in(summary, w + 1, self.words, !taken).map_or(self.n, |w| at(w, word(w)))
+        lowest_bit_in(summary, w + 2, self.words, !taken).map_or(self.n, |w| at(w, word(w)))
     }
 
     /// Start of the first run of at least `len` free texels at or after `p` in row `y`.
