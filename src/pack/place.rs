@@ -71,6 +71,11 @@ fn lowest_bit_in(bits: &[u64], lo: usize, hi: usize, flip: bool) -> Option<usize
     None
 }
 
+/// Rows of a footprint tested together against [`Page`]'s `gap_block`: of the rows a search
+/// tests, most pass (cow at 1024²: 81 % of 209 M row tests were on candidate rows where every
+/// row had room), and a block passes in one test.
+const GAP_BLOCK: usize = 16;
+
 /// Footprint rows from which a search keeps the least gap over each window of page rows.
 const TALL: usize = 64;
 
@@ -114,6 +119,10 @@ pub(crate) struct Page {
     /// Longest run of free texels per row: a row whose longest gap is shorter than a chart
     /// row's run cannot hold it anywhere, which rules most candidate rows out in O(1).
     gap: Vec<i32>,
+    /// Per row, the least `gap` over it and the [`GAP_BLOCK`] − 1 rows above (those on the
+    /// page): a block of a footprint's rows none wider than that fits there without testing
+    /// each row.
+    gap_block: Vec<i32>,
     /// Rows below this are completely taken.
     floor: i32,
     /// Candidate places the searches on this page have tried: what a search here costs,
@@ -134,6 +143,7 @@ impl Clone for Page {
             full: self.full.clone(),
             summary_words: self.summary_words,
             gap: self.gap.clone(),
+            gap_block: self.gap_block.clone(),
             floor: self.floor,
             work: self.work().into(),
             placed: self.placed,
@@ -168,6 +178,7 @@ impl Page {
             full: vec![0; summary_words * n as usize],
             summary_words,
             gap: vec![n as i32; n as usize],
+            gap_block: vec![n as i32; n as usize],
             floor: 0,
             work: 0.into(),
             placed: 0,
@@ -210,7 +221,7 @@ impl Page {
     }
 
     /// The first bit at or after `p` in row `y` whose value is `taken`, or `n`.
-    #[inline]
+    #[inline(always)]
     fn next_bit(&self, y: i32, p: i32, taken: bool) -> i32 {
         if p >= self.n {
             return self.n;
@@ -279,6 +290,10 @@ impl Page {
         let hi = (y + runs.max_y()).min(self.n);
         for yy in lo..hi {
             self.gap[yy as usize] = self.longest_gap(yy);
+        }
+        for i in (lo - GAP_BLOCK as i32 + 1).max(0) as usize..hi as usize {
+            let end = (i + GAP_BLOCK).min(self.n as usize);
+            self.gap_block[i] = self.gap[i..end].iter().copied().min().unwrap_or(0);
         }
         while self.floor < self.n && self.gap[self.floor as usize] == 0 {
             self.floor += 1;
@@ -388,6 +403,31 @@ impl Page {
         // run, every row has room and the row-by-row test below is skipped.
         // (A short footprint's rows are few to test: it does without.)
         let widest_run = widest.first().map_or(0, |w| w.0);
+        // Each row's widest run, and per block of GAP_BLOCK rows from the first the widest of
+        // them, widest first: where a block's widest run is no longer than the least gap over
+        // its page rows, all of them have room; only the rows of other blocks are tested.
+        let need: Vec<i32> = runs
+            .rows()
+            .map(|r| r.iter().map(|&(a, b)| b - a).max().unwrap_or(0))
+            .collect();
+        let mut blocks: Vec<(i32, usize)> = (0..need.len())
+            .step_by(GAP_BLOCK)
+            .map(|k0| {
+                let widest = need[k0..(k0 + GAP_BLOCK).min(need.len())].iter().max();
+                (widest.copied().unwrap_or(0), k0)
+            })
+            .filter(|&(l, _)| l > 0)
+            .collect();
+        blocks.sort_unstable_by(|a, b| b.cmp(a));
+        let no_room = |base: usize| {
+            blocks.iter().any(|&(l, k0)| {
+                self.gap_block[base + k0] < l
+                    && need[k0..(k0 + GAP_BLOCK).min(need.len())]
+                        .iter()
+                        .zip(&self.gap[base + k0..])
+                        .any(|(&r, &g)| g < r)
+            })
+        };
         let base_lo = y + runs.y0;
         let window_min = if runs.height() >= TALL {
             sliding_min(&self.gap, base_lo, runs.height())
@@ -401,9 +441,7 @@ impl Page {
             if window_min
                 .get((base - base_lo) as usize)
                 .is_none_or(|&m| m < widest_run)
-                && widest
-                    .iter()
-                    .any(|&(l, k)| self.gap[(base + k) as usize] < l)
+                && no_room(base as usize)
             {
                 y += step;
                 continue;
@@ -858,6 +896,51 @@ mod tests {
             }
         }
         assert!(full_words > 50, "{full_words}");
+    }
+
+    #[test]
+    fn footprints_of_any_height_land_where_a_brute_force_scan_puts_them() {
+        // The row test goes a block of GAP_BLOCK rows at a time (it only decides which rows are
+        // tested one by one, the texels decide the place): footprints of one row to a few
+        // blocks, with a ragged last block, on a page that fills up, must each land on the
+        // lowest, then leftmost, free place.
+        let n = 160;
+        let (mut page, _) = cluttered(n as u32, 200, 21);
+        let mut r = crate::pack::tests::rng(4);
+        let fits = |page: &Page, f: &Runs, x: i32, y: i32| {
+            f.rows().enumerate().all(|(k, row)| {
+                let yy = y + f.y0 + k as i32;
+                row.iter().all(|&(a, b)| {
+                    (0..n).contains(&yy)
+                        && x + a >= 0
+                        && x + b <= n
+                        && (x + a..x + b)
+                            .all(|t| page.row(yy)[t as usize / 64] >> (t % 64) & 1 == 0)
+                })
+            })
+        };
+        let mut placed = 0;
+        for i in 0..40 {
+            let (w, h) = (2.0 + r() * 25.0, 1.0 + (i % 4) as f64 * 15.0 + r() * 15.0);
+            let t = [
+                [[0.01, 0.01], [w, 0.01], [w * r(), h]],
+                [[0.01, 0.01], [w * r(), h * r()], [0.01, h]],
+            ];
+            let f = rasterize(t.into_iter(), 0.0);
+            let brute = (-f.y0..n)
+                .flat_map(|y| (-f.min_x()..n).map(move |x| (x, y)))
+                .find(|&(x, y)| fits(&page, &f, x, y));
+            assert_eq!(
+                page.find(&f, 1),
+                brute,
+                "footprint {i}, {} rows",
+                f.height()
+            );
+            let Some((x, y)) = brute else { continue };
+            page.insert(&f.dilate(1), x, y);
+            placed += 1;
+        }
+        assert!(placed > 20, "{placed}");
     }
 
     #[test]
