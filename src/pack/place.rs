@@ -76,33 +76,6 @@ fn lowest_bit_in(bits: &[u64], lo: usize, hi: usize, flip: bool) -> Option<usize
 /// row had room), and a block passes in one test.
 const GAP_BLOCK: usize = 16;
 
-/// Footprint rows from which a search keeps the least gap over each window of page rows.
-const TALL: usize = 64;
-
-/// `out[i]` = the least of `v[from + i .. from + i + len]`, for every window inside `v`.
-fn sliding_min(v: &[i32], from: i32, len: usize) -> Vec<i32> {
-    let from = from.max(0) as usize;
-    if len == 0 || from + len > v.len() {
-        return Vec::new();
-    }
-    let mut out = Vec::with_capacity(v.len() - len - from + 1);
-    // Indices of a window's increasing minima candidates, front the least.
-    let mut q = std::collections::VecDeque::with_capacity(len);
-    for i in from..v.len() {
-        while q.back().is_some_and(|&b| v[b] >= v[i]) {
-            q.pop_back();
-        }
-        q.push_back(i);
-        if q.front().is_some_and(|&f| f + len <= i) {
-            q.pop_front();
-        }
-        if i + 1 >= from + len {
-            out.push(q.front().map_or(0, |&f| v[f]));
-        }
-    }
-    out
-}
-
 /// Taken texels of one `n`×`n` page, one bit each.
 #[derive(Debug)]
 pub(crate) struct Page {
@@ -398,11 +371,6 @@ impl Page {
             Some((ax, ay)) if ay >= y_lo => (ay, Some(ax + step)),
             _ => (y_lo, None),
         };
-        // The least gap over the footprint's rows at each footprint bottom from the first
-        // candidate's (a sliding minimum): where even that is as long as the footprint's widest
-        // run, every row has room and the row-by-row test below is skipped.
-        // (A short footprint's rows are few to test: it does without.)
-        let widest_run = widest.first().map_or(0, |w| w.0);
         // Each row's widest run, and per block of GAP_BLOCK rows from the first the widest of
         // them, widest first: where a block's widest run is no longer than the least gap over
         // its page rows, all of them have room; only the rows of other blocks are tested.
@@ -428,21 +396,10 @@ impl Page {
                         .any(|(&r, &g)| g < r)
             })
         };
-        let base_lo = y + runs.y0;
-        let window_min = if runs.height() >= TALL {
-            sliding_min(&self.gap, base_lo, runs.height())
-        } else {
-            Vec::new()
-        };
         while y <= limit() {
             let base = y + runs.y0;
             let first_x = resume_x.take().map_or(x_lo, |ax| ax.max(x_lo));
-            // Every row's gap at least the widest run: all rows pass, no need to test each.
-            if window_min
-                .get((base - base_lo) as usize)
-                .is_none_or(|&m| m < widest_run)
-                && no_room(base as usize)
-            {
+            if no_room(base as usize) {
                 y += step;
                 continue;
             }
@@ -828,8 +785,8 @@ mod tests {
 
     #[test]
     fn tall_footprints_land_where_a_brute_force_scan_puts_them() {
-        // Footprints of TALL rows or more skip the row-by-row gap test where a window's least
-        // gap already has room: each must still land on the lowest, then leftmost, free place.
+        // Footprints of several row blocks, some rows far wider than others: each must land on
+        // the lowest, then leftmost, free place.
         let n = 200;
         let (mut page, _) = cluttered(n as u32, 150, 5);
         let mut r = crate::pack::tests::rng(8);
@@ -846,13 +803,13 @@ mod tests {
         };
         let mut placed = 0;
         for _ in 0..12 {
-            let (w, h) = (3.0 + r() * 20.0, TALL as f64 + r() * 60.0);
+            let (w, h) = (3.0 + r() * 20.0, 64.0 + r() * 60.0);
             let t = [
                 [[0.01, 0.01], [w, 0.01], [w * r(), h]],
                 [[0.01, 0.01], [w * r(), h * r()], [0.01, h]],
             ];
             let f = rasterize(t.into_iter(), 0.0);
-            assert!(f.height() >= TALL);
+            assert!(f.height() >= 64);
             let brute = (-f.y0..n)
                 .flat_map(|y| (-f.min_x()..n).map(move |x| (x, y)))
                 .find(|&(x, y)| fits(&page, &f, x, y));
@@ -941,20 +898,6 @@ mod tests {
             placed += 1;
         }
         assert!(placed > 20, "{placed}");
-    }
-
-    #[test]
-    fn sliding_minima_are_each_windows_least() {
-        let mut r = crate::pack::tests::rng(2);
-        let v: Vec<i32> = (0..300).map(|_| (r() * 50.0) as i32).collect();
-        for (from, len) in [(0, 1), (0, 7), (13, 64), (100, 200), (299, 1), (250, 51)] {
-            let got = sliding_min(&v, from, len);
-            let want: Vec<i32> = (from as usize..=v.len() - len)
-                .map(|i| *v[i..i + len].iter().min().unwrap())
-                .collect();
-            assert_eq!(got, want, "from {from}, len {len}");
-        }
-        assert!(sliding_min(&v, 250, 60).is_empty());
     }
 
     #[test]
