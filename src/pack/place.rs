@@ -784,44 +784,6 @@ mod tests {
     }
 
     #[test]
-    fn tall_footprints_land_where_a_brute_force_scan_puts_them() {
-        // Footprints of several row blocks, some rows far wider than others: each must land on
-        // the lowest, then leftmost, free place.
-        let n = 200;
-        let (mut page, _) = cluttered(n as u32, 150, 5);
-        let mut r = crate::pack::tests::rng(8);
-        let fits = |page: &Page, f: &Runs, x: i32, y: i32| {
-            f.rows().enumerate().all(|(k, row)| {
-                let yy = y + f.y0 + k as i32;
-                row.iter().all(|&(a, b)| {
-                    (0..n).contains(&yy)
-                        && x + a >= 0
-                        && x + b <= n
-                        && page.last_taken(yy, x + a, x + b).is_none()
-                })
-            })
-        };
-        let mut placed = 0;
-        for _ in 0..12 {
-            let (w, h) = (3.0 + r() * 20.0, 64.0 + r() * 60.0);
-            let t = [
-                [[0.01, 0.01], [w, 0.01], [w * r(), h]],
-                [[0.01, 0.01], [w * r(), h * r()], [0.01, h]],
-            ];
-            let f = rasterize(t.into_iter(), 0.0);
-            assert!(f.height() >= 64);
-            let brute = (-f.y0..n)
-                .flat_map(|y| (-f.min_x()..n).map(move |x| (x, y)))
-                .find(|&(x, y)| fits(&page, &f, x, y));
-            assert_eq!(page.find(&f, 1), brute);
-            let Some((x, y)) = brute else { continue };
-            page.insert(&f.dilate(1), x, y);
-            placed += 1;
-        }
-        assert!(placed > 4, "{placed}");
-    }
-
-    #[test]
     fn row_queries_agree_with_reading_each_texel() {
         // Wide enough for two summary words per row (66 words), with runs that fill whole
         // words, end mid-word and cross word ends: the summaries must answer as the bits do.
@@ -858,11 +820,11 @@ mod tests {
     #[test]
     fn footprints_of_any_height_land_where_a_brute_force_scan_puts_them() {
         // The row test goes a block of GAP_BLOCK rows at a time (it only decides which rows are
-        // tested one by one, the texels decide the place): footprints of one row to a few
-        // blocks, with a ragged last block, on a page that fills up, must each land on the
-        // lowest, then leftmost, free place.
-        let n = 160;
-        let (mut page, _) = cluttered(n as u32, 200, 21);
+        // tested one by one, the texels decide the place): footprints of one row to several
+        // blocks, with a ragged last block and some rows far wider than others, on a page that
+        // fills up, must each land on the lowest, then leftmost, free place.
+        let n = 200;
+        let (mut page, _) = cluttered(n as u32, 900, 21);
         let mut r = crate::pack::tests::rng(4);
         let fits = |page: &Page, f: &Runs, x: i32, y: i32| {
             f.rows().enumerate().all(|(k, row)| {
@@ -876,9 +838,9 @@ mod tests {
                 })
             })
         };
-        let mut placed = 0;
-        for i in 0..40 {
-            let (w, h) = (2.0 + r() * 25.0, 1.0 + (i % 4) as f64 * 15.0 + r() * 15.0);
+        let (mut placed, mut tallest) = (0, 0);
+        for i in 0..50 {
+            let (w, h) = (2.0 + r() * 25.0, 1.0 + (i % 5) as f64 * 25.0 + r() * 25.0);
             let t = [
                 [[0.01, 0.01], [w, 0.01], [w * r(), h]],
                 [[0.01, 0.01], [w * r(), h * r()], [0.01, h]],
@@ -896,8 +858,12 @@ mod tests {
             let Some((x, y)) = brute else { continue };
             page.insert(&f.dilate(1), x, y);
             placed += 1;
+            tallest = tallest.max(f.height());
         }
-        assert!(placed > 20, "{placed}");
+        assert!(
+            placed > 10 && tallest > 3 * GAP_BLOCK,
+            "{placed}, {tallest}"
+        );
     }
 
     #[test]
