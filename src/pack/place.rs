@@ -14,19 +14,7 @@ use super::raster::Runs;
 
 /// The first set bit of `row` (of its complement, with `flip`) at or after `p`, or `n`.
 fn first_bit(row: &[u64], p: usize, flip: bool, n: i32) -> i32 {
-    let word = |w: usize| if flip { !row[w] } else { row[w] };
-    let mut w = p / 64;
-    let mut m = word(w) & (!0u64 << (p % 64));
-    loop {
-        if m != 0 {
-            return ((w * 64) as i32 + m.trailing_zeros() as i32).min(n);
-        }
-        w += 1;
-        if w >= row.len() {
-            return n;
-        }
-        m = word(w);
-    }
+    lowest_bit_in(row, p, row.len() * 64, flip).map_or(n, |b| (b as i32).min(n))
 }
 
 /// The highest set bit of `bits` in `[lo, hi)`.
@@ -354,10 +342,15 @@ impl Page {
         let y_hi = self.n - runs.max_y();
         let limit = || y_hi.min(bottom.load(Ordering::Relaxed).saturating_sub(runs.y0));
         // Chart rows by their longest run, longest first: the cheap gap test fails fastest there.
-        let mut widest: Vec<(i32, i32)> = runs
+        // Each row's widest run.
+        let need: Vec<i32> = runs
             .rows()
+            .map(|r| r.iter().map(|&(a, b)| b - a).max().unwrap_or(0))
+            .collect();
+        let mut widest: Vec<(i32, i32)> = need
+            .iter()
             .enumerate()
-            .map(|(k, r)| (r.iter().map(|&(a, b)| b - a).max().unwrap_or(0), k as i32))
+            .map(|(k, &l)| (l, k as i32))
             .filter(|&(l, _)| l > 0)
             .collect();
         widest.sort_unstable_by(|a, b| b.cmp(a));
@@ -371,13 +364,9 @@ impl Page {
             Some((ax, ay)) if ay >= y_lo => (ay, Some(ax + step)),
             _ => (y_lo, None),
         };
-        // Each row's widest run, and per block of GAP_BLOCK rows from the first the widest of
-        // them, widest first: where a block's widest run is no longer than the least gap over
-        // its page rows, all of them have room; only the rows of other blocks are tested.
-        let need: Vec<i32> = runs
-            .rows()
-            .map(|r| r.iter().map(|&(a, b)| b - a).max().unwrap_or(0))
-            .collect();
+        // Per block of GAP_BLOCK rows from the first, the widest of their runs, widest first:
+        // where a block's widest run is no longer than the least gap over its page rows, all of
+        // them have room; only the rows of other blocks are tested.
         let mut blocks: Vec<(i32, usize)> = (0..need.len())
             .step_by(GAP_BLOCK)
             .map(|k0| {
