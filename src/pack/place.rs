@@ -14,7 +14,19 @@ use super::raster::Runs;
 
 /// The first set bit of `row` (of its complement, with `flip`) at or after `p`, or `n`.
 fn first_bit(row: &[u64], p: usize, flip: bool, n: i32) -> i32 {
-    lowest_bit_in(row, p, row.len() * 64, flip).map_or(n, |b| (b as i32).min(n))
+    let word = |w: usize| if flip { !row[w] } else { row[w] };
+    let mut w = p / 64;
+    let mut m = word(w) & (!0u64 << (p % 64));
+    loop {
+        if m != 0 {
+            return ((w * 64) as i32 + m.trailing_zeros() as i32).min(n);
+        }
+        w += 1;
+        if w >= row.len() {
+            return n;
+        }
+        m = word(w);
+    }
 }
 
 /// The highest set bit of `bits` in `[lo, hi)`.
@@ -58,6 +70,10 @@ fn lowest_bit_in(bits: &[u64], lo: usize, hi: usize, flip: bool) -> Option<usize
     }
     None
 }
+
+/// Words per row up to which a page scans a row's words instead of reading its summaries
+/// (1024 texels: 8000 small charts at 1024² took 13 % more instructions with the summaries).
+const NARROW_WORDS: usize = 16;
 
 /// Rows of a footprint tested together against [`Page`]'s `gap_block`: of the rows a search
 /// tests, most pass (cow at 1024²: 81 % of 209 M row tests were on candidate rows where every
@@ -173,6 +189,14 @@ impl Page {
         if wa == wb {
             return last(wa, row[wa] & from_a & below_b);
         }
+        if self.summary_words == 1 && self.words <= NARROW_WORDS {
+            // A narrow page's row is a few words: scanning them beats the summary.
+            return (wa..=wb).rev().find_map(|w| {
+                let m =
+                    row[w] & if w == wa { from_a } else { !0 } & if w == wb { below_b } else { !0 };
+                last(w, m)
+            });
+        }
         last(wb, row[wb] & below_b)
             .or_else(|| {
                 highest_bit_in(self.summary(&self.occupied, y), wa + 1, wb)
@@ -194,6 +218,9 @@ impl Page {
         let at = |w: usize, m: u64| ((w * 64) as i32 + m.trailing_zeros() as i32).min(self.n);
         if m != 0 {
             return at(w, m);
+        }
+        if self.words <= NARROW_WORDS {
+            return first_bit(row, p, !taken, self.n);
         }
         // Most runs end in the next word; past it, the summary of words with a taken texel,
         // or with a free one (those not full).
@@ -367,7 +394,10 @@ impl Page {
         // Per block of GAP_BLOCK rows from the first, the widest of their runs, widest first:
         // where a block's widest run is no longer than the least gap over its page rows, all of
         // them have room; only the rows of other blocks are tested.
-        let mut blocks: Vec<(i32, usize)> = (0..need.len())
+        // (A footprint of one block, most charts of a many-chart scene, needs no list.)
+        let one_block = need.len() <= GAP_BLOCK;
+        let widest_run = widest.first().map_or(0, |w| w.0);
+        let mut blocks: Vec<(i32, usize)> = (0..if one_block { 0 } else { need.len() })
             .step_by(GAP_BLOCK)
             .map(|k0| {
                 let widest = need[k0..(k0 + GAP_BLOCK).min(need.len())].iter().max();
@@ -377,6 +407,10 @@ impl Page {
             .collect();
         blocks.sort_unstable_by(|a, b| b.cmp(a));
         let no_room = |base: usize| {
+            if one_block {
+                return self.gap_block[base] < widest_run
+                    && widest.iter().any(|&(l, k)| self.gap[base + k as usize] < l);
+            }
             blocks.iter().any(|&(l, k0)| {
                 self.gap_block[base + k0] < l
                     && need[k0..(k0 + GAP_BLOCK).min(need.len())]
