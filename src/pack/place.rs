@@ -189,7 +189,7 @@ impl Page {
         if wa == wb {
             return last(wa, row[wa] & from_a & below_b);
         }
-        if self.summary_words == 1 && self.words <= NARROW_WORDS {
+        if self.words <= NARROW_WORDS {
             // A narrow page's row is a few words: scanning them beats the summary.
             return (wa..=wb).rev().find_map(|w| {
                 let m =
@@ -257,6 +257,9 @@ impl Page {
         let s = y as usize * self.words;
         let (a, b) = (a as usize, b as usize);
         super::raster::set_range(&mut self.bits[s..s + self.words], a, b);
+        if self.words <= NARROW_WORDS {
+            return; // its searches scan the words, not the summaries
+        }
         let t = y as usize * self.summary_words;
         for w in a / 64..=(b - 1) / 64 {
             self.occupied[t + w / 64] |= 1u64 << (w % 64);
