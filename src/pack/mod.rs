@@ -641,6 +641,63 @@ impl<'a> Packer<'a> {
         Ok(layout)
     }
 
+    /// Takes from `rasters` the orientations of the charts it holds at this packer's scale
+    /// (the same shape and density), so they are not rasterised again.
+    fn reuse(&mut self, rasters: &mut Rasters) {
+        if !rasters.at(self.scale, self.cfg) {
+            return;
+        }
+        let mut by_key: FastMap<(usize, usize, u64), Vec<usize>> = FastMap::default();
+        for (i, k) in rasters.charts.iter().enumerate() {
+            by_key.entry(k.key()).or_default().push(i);
+        }
+        for (c, shape) in self.shapes.iter().enumerate() {
+            let key = Kept::key_of(shape.uv, shape.faces.len());
+            let Some(i) = by_key
+                .get(&key)
+                .and_then(|found| found.iter().copied().find(|&i| rasters.charts[i].is(shape)))
+            else {
+                continue;
+            };
+            let kept = &mut rasters.charts[i];
+            self.oriented[c] = kept.quarter.take();
+            self.finer[c] = kept.finer.take();
+        }
+    }
+
+    /// Leaves this packer's rasters in `rasters` (see [`Packer::reuse`]), with those it holds
+    /// at the same scale that this packer did not take: a chart cut for one try is whole
+    /// again in the next.
+    fn keep(self, rasters: &mut Rasters) {
+        let mut charts = if rasters.at(self.scale, self.cfg) {
+            std::mem::take(&mut rasters.charts)
+        } else {
+            Vec::new()
+        };
+        charts.retain(|k| k.quarter.is_some());
+        *rasters = Rasters {
+            scale: self.scale,
+            padding: self.cfg.padding,
+            block_align: self.cfg.block_align,
+            rotate: self.cfg.rotate,
+            charts,
+        };
+        rasters.charts.extend(
+            self.shapes
+                .iter()
+                .zip(self.oriented.into_iter().zip(self.finer))
+                .filter(|(_, (quarter, _))| quarter.is_some())
+                .map(|(shape, (quarter, finer))| Kept {
+                    uv: shape.uv.to_vec(),
+                    faces: shape.faces.to_vec(),
+                    boundary: shape.boundary.to_vec(),
+                    density: shape.density,
+                    quarter,
+                    finer,
+                }),
+        );
+    }
+
     /// Each chart's chosen orientation and place, from a layout of all of them (one that
     /// [`Packer::place`] returned).
     fn finish(self, layout: Layout) -> (Vec<Oriented>, Vec<Spot>) {
@@ -662,8 +719,91 @@ impl<'a> Packer<'a> {
     }
 }
 
+/// Charts as one packing rasterised them, at its scale, for a later packing at that scale of
+/// mostly the same charts. The pipeline's cuts for packing try chart set after chart set, each
+/// one chart cut in two from the last, and each first packs at the scale where the last one's
+/// attempts ended ([`pack_denser`]): all but the two pieces are rasterised already, in all
+/// their turns. A chart is taken only if its shape and density are the same, bit for bit, so
+/// the packing places exactly what it would have after rasterising it again.
+pub struct Rasters {
+    scale: f64,
+    padding: u32,
+    block_align: bool,
+    rotate: Rotate,
+    charts: Vec<Kept>,
+}
+
+impl Default for Rasters {
+    /// Holds no chart.
+    fn default() -> Rasters {
+        Rasters {
+            scale: 0.0,
+            padding: 0,
+            block_align: false,
+            rotate: Rotate::None,
+            charts: Vec::new(),
+        }
+    }
+}
+
+impl Rasters {
+    /// Whether these were made at `scale` for packings with `cfg`'s padding and turns.
+    fn at(&self, scale: f64, cfg: &PackConfig) -> bool {
+        self.scale.to_bits() == scale.to_bits()
+            && self.padding == cfg.padding
+            && self.block_align == cfg.block_align
+            && self.rotate == cfg.rotate
+    }
+}
+
+/// One chart's orientations in [`Rasters`], with what they were made from.
+struct Kept {
+    uv: Vec<[f64; 2]>,
+    faces: Vec<[u32; 3]>,
+    boundary: Vec<u32>,
+    density: f64,
+    quarter: Option<Vec<Oriented>>,
+    finer: Option<Vec<Oriented>>,
+}
+
+impl Kept {
+    /// What narrows the search for a chart's entry: vertex and face counts, first vertex.
+    fn key_of(uv: &[[f64; 2]], faces: usize) -> (usize, usize, u64) {
+        let first = uv
+            .first()
+            .map_or(0, |p| p[0].to_bits() ^ p[1].to_bits().rotate_left(1));
+        (uv.len(), faces, first)
+    }
+
+    fn key(&self) -> (usize, usize, u64) {
+        Kept::key_of(&self.uv, self.faces.len())
+    }
+
+    /// Whether these orientations are `shape`'s, bit for bit (its turns follow from its shape
+    /// and the packing's `rotate`, which [`Rasters::at`] compares).
+    fn is(&self, shape: &ChartShape) -> bool {
+        let bits = |a: &[f64], b: &[f64]| a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits());
+        self.quarter.is_some()
+            && self.density.to_bits() == shape.density.to_bits()
+            && self.faces == shape.faces
+            && self.boundary == shape.boundary
+            && self.uv.len() == shape.uv.len()
+            && self.uv.iter().zip(shape.uv).all(|(p, q)| bits(p, q))
+    }
+}
+
 /// Packs charts (UVs at 3D scale, as [`crate::param::flatten`] returns them).
 pub fn pack(charts: &[ChartShape], cfg: &PackConfig) -> Result<Atlas, PackError> {
+    pack_keeping(charts, cfg, &mut Rasters::default())
+}
+
+/// [`pack`], leaving in `rasters` the charts as rasterised for its last packing, for a
+/// [`pack_denser`] of mostly the same charts to start from.
+pub fn pack_keeping(
+    charts: &[ChartShape],
+    cfg: &PackConfig,
+    rasters: &mut Rasters,
+) -> Result<Atlas, PackError> {
     check_inputs(charts, cfg)?;
     let n = cfg.resolution;
     let turns: Vec<Vec<f64>> = charts.iter().map(|s| angles(s, cfg.rotate)).collect();
@@ -774,7 +914,7 @@ pub fn pack(charts: &[ChartShape], cfg: &PackConfig) -> Result<Atlas, PackError>
                     Err(_) => hi = mid,
                 }
             }
-            let (scale, above) = attempt_denser(charts, &turns, &order, best.0, cfg);
+            let (scale, above) = attempt_denser(charts, &turns, &order, best.0, cfg, rasters);
             above.map_or(best, |layout| (scale, layout))
         }
     };
@@ -784,11 +924,14 @@ pub fn pack(charts: &[ChartShape], cfg: &PackConfig) -> Result<Atlas, PackError>
 /// Packs the charts denser than `than` texels per unit (which some packing reached), by the
 /// attempts [`pack`] makes after its search; `None` when none of them fits. A caller weighing
 /// two chart sets (a chart whole or cut in two) packs the second only where it could win,
-/// without a search of its own.
+/// without a search of its own. The charts `rasters` holds at the scale of the first attempt
+/// are not rasterised again, and it is left holding those of the last attempt (see
+/// [`Rasters`]).
 pub fn pack_denser(
     charts: &[ChartShape],
     cfg: &PackConfig,
     than: f64,
+    rasters: &mut Rasters,
 ) -> Result<Option<Atlas>, PackError> {
     check_inputs(charts, cfg)?;
     if cfg.texels_per_unit.is_some() || charts.is_empty() {
@@ -797,7 +940,7 @@ pub fn pack_denser(
     let turns: Vec<Vec<f64>> = charts.iter().map(|s| angles(s, cfg.rotate)).collect();
     let areas: Vec<f64> = charts.iter().map(area).collect();
     let order = area_order(&areas);
-    let (scale, above) = attempt_denser(charts, &turns, &order, than, cfg);
+    let (scale, above) = attempt_denser(charts, &turns, &order, than, cfg, rasters);
     Ok(above.map(|(oriented, spots)| assemble(charts, scale, &oriented, &spots, cfg.resolution)))
 }
 
@@ -837,6 +980,7 @@ fn attempt_denser(
     order: &[usize],
     scale: f64,
     cfg: &PackConfig,
+    rasters: &mut Rasters,
 ) -> (f64, Option<Placed>) {
     let mut best: (f64, Option<Placed>) = (scale, None);
     // The search's packings all follow one greedy order. Just above its scale a
@@ -853,6 +997,7 @@ fn attempt_denser(
     let mut step = ATTEMPT_STEP;
     let mut t = best.0 * step;
     let mut packer = Packer::new(charts, turns, t, 1, cfg, true);
+    packer.reuse(rasters);
     let (mut work, budget) = (0, cfg.attempts as usize * ATTEMPT_CHARTS);
     let mut failed_in_a_row = 0;
     for _ in 0..cfg.attempts {
@@ -882,6 +1027,7 @@ fn attempt_denser(
             }
         }
     }
+    packer.keep(rasters);
     best
 }
 
@@ -1320,6 +1466,66 @@ pub(crate) mod tests {
             gained >= 2,
             "attempts raised the density on {gained} of 8 sets"
         );
+    }
+
+    #[test]
+    fn kept_rasters_pack_the_next_chart_set_as_rasterising_it_again_does() {
+        // Each try of the pipeline's cuts for packing is the last chart set with one chart
+        // cut in two. Here the next set also shrinks one chart and changes another's density:
+        // every star starts at its centre and several share vertex and face counts, so only
+        // a comparison of the whole shape tells them apart.
+        let cfg = PackConfig {
+            resolution: 256,
+            ..PackConfig::default()
+        };
+        for seed in 1..=4 {
+            let owned = stars(300 + seed, 30, 4.0);
+            let mut rasters = Rasters::default();
+            let a = pack_keeping(&shapes(&owned), &cfg, &mut rasters).unwrap();
+            let kept = rasters.charts.len();
+            assert!(
+                rasters.at(a.texels_per_unit * ATTEMPT_STEP, &cfg) && kept > 20,
+                "seed {seed}: the packing kept {kept} charts at the next attempt's scale"
+            );
+            let mut next = owned.clone();
+            let cut = next.remove(3);
+            let radii: Vec<f64> = cut.0[1..].iter().map(|p| p[0].hypot(p[1])).collect();
+            let half = radii.len() / 2 + 1;
+            next.push(star(&radii[..half], [0.0, 0.0]));
+            next.push(star(&radii[half - 1..], [0.0, 0.0]));
+            // Shrunk about its centre: the same first vertex and counts, another shape.
+            for p in &mut next[7].0 {
+                *p = [p[0] * 0.6, p[1] * 0.6];
+            }
+            let mut charts = shapes(&next);
+            charts[11].density = 1.25;
+            // Every orientation taken is the one rasterising the chart again makes.
+            let turns: Vec<Vec<f64>> = charts.iter().map(|s| angles(s, cfg.rotate)).collect();
+            let scale = a.texels_per_unit * ATTEMPT_STEP;
+            let mut probe = Packer::new(&charts, &turns, scale, 1, &cfg, true);
+            probe.reuse(&mut rasters);
+            let mut taken = 0;
+            for (c, o) in probe.oriented.iter().enumerate() {
+                for (k, o) in o.iter().flatten().enumerate() {
+                    let again = orient(&charts[c], turns[c][k], scale, &cfg);
+                    assert!(
+                        o.test == again.test && o.lo == again.lo,
+                        "seed {seed} chart {c}"
+                    );
+                    taken += 1;
+                }
+            }
+            assert!(taken >= 4 * 20, "seed {seed}: {taken} orientations taken");
+            // Back, with the charts it did not take, for the packing below.
+            probe.keep(&mut rasters);
+            let fresh = pack_denser(&charts, &cfg, a.texels_per_unit, &mut Rasters::default());
+            let reused = pack_denser(&charts, &cfg, a.texels_per_unit, &mut rasters);
+            let (fresh, reused) = (fresh.unwrap(), reused.unwrap());
+            assert_eq!(reused, fresh, "seed {seed}");
+            if let Some(atlas) = &reused {
+                check(&next, atlas, &cfg);
+            }
+        }
     }
 
     #[test]

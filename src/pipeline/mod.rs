@@ -296,6 +296,7 @@ fn halve_for_packing(
     surface: &Surface,
     topo: &Topology,
     packed: Packed,
+    rasters: &mut pack::Rasters,
     max_charts: u32,
     cfg: &pack::PackConfig,
 ) -> Result<Packed, PipelineError> {
@@ -332,6 +333,7 @@ fn halve_for_packing(
             &chart_shapes(&flat, &density),
             cfg,
             best.atlas.texels_per_unit,
+            rasters,
         )?;
         if let Some(atlas) = denser {
             best = Packed {
@@ -394,7 +396,8 @@ pub fn unwrap_observed(
     let t3 = Instant::now();
     let (density, unknown_materials) =
         chart_densities(mesh, &surface, &flat.cut.charts, &cfg.pack.material_density);
-    let atlas = pack::pack(&chart_shapes(&flat, &density), &cfg.pack)?;
+    let mut rasters = pack::Rasters::default();
+    let atlas = pack::pack_keeping(&chart_shapes(&flat, &density), &cfg.pack, &mut rasters)?;
     let Packed {
         flat,
         atlas,
@@ -408,6 +411,7 @@ pub fn unwrap_observed(
             atlas,
             density,
         },
+        &mut rasters,
         cfg.segment.max_charts,
         &cfg.pack,
     )?;
