@@ -735,6 +735,38 @@ mod tests {
     }
 
     #[test]
+    fn row_gaps_and_block_gaps_stay_exact_as_the_page_fills() {
+        // Inserts update the gaps of the rows they touch and of the blocks over those rows;
+        // after every insert, each must still be what reading the page gives.
+        let n = 150;
+        let (_, blocks) = cluttered(n, 700, 8);
+        let mut page = Page::new(n);
+        let tall = Runs::from_rows(0, vec![vec![(0, 3)]; 40]);
+        let mut r = crate::pack::tests::rng(9);
+        for (i, (b, x, y)) in blocks.iter().enumerate() {
+            page.insert(b, *x, *y);
+            if i % 50 == 0 {
+                // Footprints taller than a block, and one reaching past the page's top.
+                let at = (r() * (n - 3) as f64) as i32;
+                page.insert(&tall, at, (r() * n as f64) as i32 - 20);
+            }
+            for y in 0..n as i32 {
+                let (mut best, mut cur) = (0, 0);
+                for t in 0..n as i32 {
+                    let free = page.row(y)[t as usize / 64] >> (t % 64) & 1 == 0;
+                    cur = if free { cur + 1 } else { 0 };
+                    best = best.max(cur);
+                }
+                assert_eq!(page.gap[y as usize], best, "insert {i}, row {y}");
+            }
+            for k in 0..n as usize {
+                let least = page.gap[k..(k + GAP_BLOCK).min(n as usize)].iter().min();
+                assert_eq!(Some(&page.gap_block[k]), least, "insert {i}, block at {k}");
+            }
+        }
+    }
+
+    #[test]
     fn squares_are_where_free_squares_fit_as_charts_go_in() {
         let n = 70;
         let (_, blocks) = cluttered(n, 60, 3);
