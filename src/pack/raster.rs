@@ -280,6 +280,24 @@ impl Canvas {
         }
     }
 
+    /// [`Canvas::cover`] of the segment `a`–`b` (the triangle `[a, b, b]`), the same cells:
+    /// each row's extent is [`segment_extent`], which compares the values `strip_extent`
+    /// would, without its degenerate third edge. A footprint's outline is covered a segment
+    /// at a time, so this is most of rasterising one.
+    fn cover_segment(&mut self, a: [f64; 2], b: [f64; 2], grow: f64) {
+        if !(a[0].is_finite() && a[1].is_finite() && b[0].is_finite() && b[1].is_finite()) {
+            return;
+        }
+        let ymin = a[1].min(b[1]) - grow;
+        let ymax = a[1].max(b[1]) + grow;
+        for j in floor(ymin)..=floor(ymax) {
+            let (y0, y1) = (j as f64 - grow, (j + 1) as f64 + grow);
+            if let Some((x0, x1)) = segment_extent(a, b, y0, y1) {
+                self.span(j, floor(x0 - grow), floor(x1 + grow) + 1);
+            }
+        }
+    }
+
     fn into_runs(self) -> Runs {
         let mut out = Runs::new(self.lo[1]);
         out.starts.reserve(self.rows);
@@ -359,7 +377,7 @@ pub(crate) fn rasterize_polygon(poly: &[[f64; 2]], grow: f64) -> Runs {
     let mut crossings: Vec<(i32, f64)> = Vec::new();
     for (i, &a) in poly.iter().enumerate() {
         let b = poly[(i + 1) % poly.len()];
-        canvas.cover(&[a, b, b], grow);
+        canvas.cover_segment(a, b, grow);
         // Centre rows y = j + ½ with a ≤ y < b (half-open, so a vertex counts once).
         let (p, q) = if a[1] <= b[1] { (a, b) } else { (b, a) };
         if !(p[1].is_finite() && q[1].is_finite()) || p[1] == q[1] {
@@ -433,6 +451,31 @@ fn for_range(row: &mut [u64], a: usize, b: usize, op: impl Fn(&mut u64, u64)) {
     }
 }
 
+/// [`strip_extent`] of the triangle `[a, b, b]`: the ends that lie in the strip and the points
+/// where a–b crosses its edges, each crossing computed from both ends as the triangle's two
+/// edges a→b and b→a give it, so the extent is the same to the last bit.
+fn segment_extent(a: [f64; 2], b: [f64; 2], y0: f64, y1: f64) -> Option<(f64, f64)> {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    let mut see = |x: f64| {
+        lo = lo.min(x);
+        hi = hi.max(x);
+    };
+    for p in [a, b] {
+        if p[1] >= y0 && p[1] <= y1 {
+            see(p[0]);
+        }
+    }
+    if a[1] != b[1] {
+        for yl in [y0, y1] {
+            if (a[1] - yl) * (b[1] - yl) <= 0.0 {
+                see(a[0] + (yl - a[1]) / (b[1] - a[1]) * (b[0] - a[0]));
+                see(b[0] + (yl - b[1]) / (a[1] - b[1]) * (a[0] - b[0]));
+            }
+        }
+    }
+    (lo <= hi).then_some((lo, hi))
+}
+
 /// The x-extent of a triangle clipped to the strip `y0 ≤ y ≤ y1`, if they meet.
 pub(crate) fn strip_extent(t: &[[f64; 2]; 3], y0: f64, y1: f64) -> Option<(f64, f64)> {
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
@@ -471,6 +514,42 @@ mod tests {
             }
         }
         v
+    }
+
+    #[test]
+    fn a_segment_covers_the_cells_its_degenerate_triangle_does() {
+        // Outline segments are covered by their own routine; it must set exactly the cells
+        // the triangle [a, b, b] sets, on segments that start and end on texel edges, run
+        // along them, are points, or lie anywhere.
+        let mut r = crate::pack::tests::rng(5);
+        let mut cases: Vec<([f64; 2], [f64; 2])> = vec![
+            ([1.0, 1.0], [4.0, 1.0]),
+            ([2.0, 0.5], [2.0, 6.0]),
+            ([3.0, 3.0], [3.0, 3.0]),
+            ([0.0, 0.0], [5.0, 5.0]),
+            ([1.5, 2.0], [4.0, 3.0]),
+        ];
+        for _ in 0..3000 {
+            let q = |r: &mut dyn FnMut() -> f64| {
+                let v = r() * 12.0;
+                // A quarter of the coordinates on texel edges or centres.
+                if r() < 0.25 {
+                    (v * 2.0).round() / 2.0
+                } else {
+                    v
+                }
+            };
+            cases.push(([q(&mut r), q(&mut r)], [q(&mut r), q(&mut r)]));
+        }
+        for (a, b) in cases {
+            for grow in [0.0, GROW, 1.0] {
+                let mut seg = Canvas::around([a, b].into_iter(), grow).unwrap();
+                let mut tri = Canvas::around([a, b].into_iter(), grow).unwrap();
+                seg.cover_segment(a, b, grow);
+                tri.cover(&[a, b, b], grow);
+                assert_eq!(seg.bits, tri.bits, "{a:?}-{b:?} grown by {grow}");
+            }
+        }
     }
 
     #[test]
