@@ -257,7 +257,10 @@ impl Canvas {
         })
     }
 
-    /// Sets texels `[a, b)` of row `j` (atlas-local texel indices).
+    /// Sets texels `[a, b)` of row `j` (atlas-local texel indices). Inlined: it is called for
+    /// every row of every outline segment, and a change elsewhere in `rasterize_polygon` once
+    /// made the compiler call it instead (teapot +0.6 % instructions).
+    #[inline(always)]
     fn span(&mut self, j: i32, a: i32, b: i32) {
         let r = (j - self.lo[1]) as usize;
         let row = &mut self.bits[r * self.words..(r + 1) * self.words];
@@ -371,6 +374,11 @@ pub(crate) fn rasterize(tris: impl Iterator<Item = [[f64; 2]; 3]> + Clone, grow:
 /// chart either meets its boundary or lies inside it, so nothing is lost, and the cost is the
 /// boundary's length instead of the triangle count.
 pub(crate) fn rasterize_polygon(poly: &[[f64; 2]], grow: f64) -> Runs {
+    rasterize_polygon_bucketing(poly, grow, BUCKET_CROSSINGS)
+}
+
+/// [`rasterize_polygon`], its crossings bucketed by row when there are more than `above`.
+fn rasterize_polygon_bucketing(poly: &[[f64; 2]], grow: f64, above: usize) -> Runs {
     let Some(mut canvas) = Canvas::around(poly.iter().copied(), grow) else {
         return Runs::default();
     };
@@ -389,17 +397,60 @@ pub(crate) fn rasterize_polygon(poly: &[[f64; 2]], grow: f64) -> Runs {
             crossings.push((j, p[0] + (y - p[1]) / (q[1] - p[1]) * (q[0] - p[0])));
         }
     }
-    crossings.sort_unstable_by(|u, v| u.0.cmp(&v.0).then(u.1.total_cmp(&v.1)));
-    for pair in crossings.chunks_exact(2) {
-        let ((j, xa), (_, xb)) = (pair[0], pair[1]);
+    // Crossings by row, then by x, paired in that order. A tall footprint's are bucketed by
+    // row first (each row holds a few), where one sort of them all by (row, x) spent most of
+    // its comparisons; a short one's are sorted at once, cheaper than the buckets.
+    let (y0, rows) = (canvas.lo[1], canvas.rows);
+    let mut pairs = |j: i32, xa: f64, xb: f64| {
         // Centres x = i + ½ inside [xa, xb].
         let (a, b) = (floor(xa - 0.5) + 1, floor(xb - 0.5) + 1);
         if a < b {
             canvas.span(j, a, b);
         }
+    };
+    if crossings.len() <= above {
+        crossings.sort_unstable_by(|u, v| u.0.cmp(&v.0).then(u.1.total_cmp(&v.1)));
+        for pair in crossings.chunks_exact(2) {
+            pairs(pair[0].0, pair[0].1, pair[1].1);
+        }
+    } else {
+        let row_of = |j: i32| (j - y0) as usize;
+        let mut start = vec![0u32; rows + 1];
+        for &(j, _) in &crossings {
+            start[row_of(j) + 1] += 1;
+        }
+        for r in 0..rows {
+            start[r + 1] += start[r];
+        }
+        // Each row's start advances as its crossings go in, to where the next row starts.
+        let mut xs = vec![0.0f64; crossings.len()];
+        for &(j, x) in &crossings {
+            let at = &mut start[row_of(j)];
+            xs[*at as usize] = x;
+            *at += 1;
+        }
+        // Paired in order across rows, as the sorted list would be.
+        let mut open: Option<(i32, f64)> = None;
+        for r in 0..rows {
+            let from = if r == 0 { 0 } else { start[r - 1] as usize };
+            let row = &mut xs[from..start[r] as usize];
+            row.sort_unstable_by(f64::total_cmp);
+            for &x in row.iter() {
+                match open.take() {
+                    None => open = Some((y0 + r as i32, x)),
+                    Some((j, xa)) => pairs(j, xa, x),
+                }
+            }
+        }
     }
     canvas.into_runs()
 }
+
+/// Crossings of a footprint's outline with its rows' centre lines above which they are
+/// bucketed by row instead of sorted at once (see [`rasterize_polygon`]). Measured
+/// (instructions, 1 thread) against sorting all: teapot -1.8 %, stanford-bunny -1.2 %,
+/// pack_8000_small_charts_1024 -0.1 %; bucketing all cost that bench +0.5 %.
+const BUCKET_CROSSINGS: usize = 16;
 
 /// Rows of `words` words each, every row made the OR of the `span` rows at and before it
 /// (rows before the first count as empty), in place, by doubling spans: what stretches a
@@ -571,6 +622,39 @@ mod tests {
         }
         // And it is not a bounding box: the cell at the far corner is empty.
         assert!(!got.contains(&(5, 4)));
+    }
+
+    #[test]
+    fn star_footprints_short_and_tall_equal_their_triangles() {
+        // Short and tall outlines, their crossings with the rows' centre lines sorted at once
+        // and bucketed by row: the same cells as their triangles either way.
+        let mut r = crate::pack::tests::rng(12);
+        let (mut short, mut tall) = (0, 0);
+        for k in 0..60 {
+            let size = if k % 2 == 0 { 3.0 } else { 70.0 };
+            let spikes = 5 + (r() * 40.0) as usize;
+            let at = [r() * 9.0 + size * 1.5, r() * 9.0 + size * 1.5];
+            let rim: Vec<[f64; 2]> = (0..spikes)
+                .map(|i| {
+                    let a = i as f64 / spikes as f64 * std::f64::consts::TAU;
+                    let len = size * (0.2 + r());
+                    [at[0] + len * a.cos(), at[1] + len * a.sin()]
+                })
+                .collect();
+            let tris: Vec<[[f64; 2]; 3]> = (0..spikes)
+                .map(|i| [at, rim[i], rim[(i + 1) % spikes]])
+                .collect();
+            for grow in [0.0, GROW] {
+                let want = rasterize(tris.iter().copied(), grow);
+                for above in [0, usize::MAX] {
+                    let got = rasterize_polygon_bucketing(&rim, grow, above);
+                    assert_eq!(got, want, "star {k}, grow {grow}, bucketed above {above}");
+                }
+                short += usize::from(want.height() <= 8);
+                tall += usize::from(want.height() > 100);
+            }
+        }
+        assert!(short >= 40 && tall >= 40, "{short} short, {tall} tall");
     }
 
     #[test]
