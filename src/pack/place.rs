@@ -717,6 +717,12 @@ mod tests {
     }
 
     /// A page of `n`² with `k` random blocks, and the blocks.
+    /// Whether texel `x` of row `y` is taken, read from the bits alone (what the page's
+    /// summaries and gaps are checked against).
+    fn taken_texel(page: &Page, y: i32, x: i32) -> bool {
+        page.row(y)[x as usize / 64] >> (x % 64) & 1 == 1
+    }
+
     fn cluttered(n: u32, k: usize, seed: u64) -> (Page, Vec<(Runs, i32, i32)>) {
         let mut page = Page::new(n);
         let mut r = crate::pack::tests::rng(seed);
@@ -753,7 +759,7 @@ mod tests {
             for y in 0..n as i32 {
                 let (mut best, mut cur) = (0, 0);
                 for t in 0..n as i32 {
-                    let free = page.row(y)[t as usize / 64] >> (t % 64) & 1 == 0;
+                    let free = !taken_texel(&page, y, t);
                     cur = if free { cur + 1 } else { 0 };
                     best = best.max(cur);
                 }
@@ -855,7 +861,7 @@ mod tests {
             let y = (r() * rows as f64) as i32;
             page.insert(&Runs::from_rows(0, vec![vec![(0, w)]]), x, y);
         }
-        let taken = |y: i32, x: i32| page.row(y)[x as usize / 64] >> (x % 64) & 1 == 1;
+        let taken = |y: i32, x: i32| taken_texel(&page, y, x);
         let mut full_words = 0;
         for y in 0..rows {
             full_words += page.row(y).iter().filter(|&&m| m == !0).count();
@@ -891,8 +897,7 @@ mod tests {
                     (0..n).contains(&yy)
                         && x + a >= 0
                         && x + b <= n
-                        && (x + a..x + b)
-                            .all(|t| page.row(yy)[t as usize / 64] >> (t % 64) & 1 == 0)
+                        && (x + a..x + b).all(|t| !taken_texel(page, yy, t))
                 })
             })
         };
