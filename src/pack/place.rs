@@ -494,20 +494,20 @@ pub(crate) struct Squares {
     bits: Vec<u64>,
 }
 
-/// `row` shifted towards lower texels by `k`: bit x of the result is bit x + k of `row`.
-fn shifted_down(row: &[u64], k: usize) -> Vec<u64> {
+/// Clears each bit x of `row` whose bit x + k is clear (bits past the row count as clear).
+/// Words are read before they are written, lowest first, so each reads the row as it was.
+fn and_shifted_down(row: &mut [u64], k: usize) {
     let (wk, bk) = (k / 64, k % 64);
-    (0..row.len())
-        .map(|w| {
-            let lo = row.get(w + wk).copied().unwrap_or(0);
-            let hi = row.get(w + wk + 1).copied().unwrap_or(0);
-            if bk == 0 {
-                lo
-            } else {
-                (lo >> bk) | (hi << (64 - bk))
-            }
-        })
-        .collect()
+    let n = row.len();
+    for w in 0..n {
+        let lo = if w + wk < n { row[w + wk] } else { 0 };
+        row[w] &= if bk == 0 {
+            lo
+        } else {
+            let hi = if w + wk + 1 < n { row[w + wk + 1] } else { 0 };
+            (lo >> bk) | (hi << (64 - bk))
+        };
+    }
 }
 
 impl Squares {
@@ -515,33 +515,36 @@ impl Squares {
     pub fn new(page: &Page, side: i32) -> Squares {
         let (n, words) = (page.n, page.words);
         let tail = n as usize % 64;
+        let side_len = side.max(1) as usize;
         // Free texels, then the anchors of free runs of `side` per row (AND of shifts,
-        // doubling the span), then of `side` such rows (the same over rows).
-        let mut rows: Vec<Vec<u64>> = (0..n)
-            .map(|y| {
-                let mut r: Vec<u64> = page.row(y).iter().map(|&m| !m).collect();
-                if tail != 0 {
-                    r[words - 1] &= (1u64 << tail) - 1;
-                }
-                let mut span = 1usize;
-                while span < side as usize {
-                    let k = span.min(side as usize - span);
-                    let sh = shifted_down(&r, k);
-                    for (a, b) in r.iter_mut().zip(sh) {
-                        *a &= b;
-                    }
-                    span += k;
-                }
-                r
-            })
-            .collect();
+        // doubling the span), then of `side` such rows (the same over rows), in place.
+        let mut bits: Vec<u64> = page.bits.iter().map(|&m| !m).collect();
+        for (row, &gap) in bits.chunks_exact_mut(words).zip(&page.gap) {
+            if gap < side {
+                // No free run of `side` in the row: no anchor.
+                row.fill(0);
+                continue;
+            }
+            if tail != 0 {
+                row[words - 1] &= (1u64 << tail) - 1;
+            }
+            let mut span = 1usize;
+            while span < side_len {
+                let k = span.min(side_len - span);
+                and_shifted_down(row, k);
+                span += k;
+            }
+        }
         let mut span = 1usize;
-        while span < side as usize {
-            let k = span.min(side as usize - span);
+        while span < side_len {
+            let k = span.min(side_len - span);
+            // Ascending, so each row reads the row `k` above it as it was at this span.
             for y in 0..n as usize {
-                let up: Vec<u64> = rows.get(y + k).cloned().unwrap_or_else(|| vec![0; words]);
-                for (a, b) in rows[y].iter_mut().zip(up) {
-                    *a &= b;
+                let (here, above) = bits.split_at_mut((y + 1) * words);
+                let row = &mut here[y * words..];
+                match above.get((k - 1) * words..k * words) {
+                    Some(up) => row.iter_mut().zip(up).for_each(|(a, &b)| *a &= b),
+                    None => row.fill(0),
                 }
             }
             span += k;
@@ -551,7 +554,7 @@ impl Squares {
             mask: Vec::new(),
             n,
             words,
-            bits: rows.concat(),
+            bits,
         }
     }
 
