@@ -221,10 +221,11 @@ struct Oriented {
     store: std::sync::OnceLock<Runs>,
     /// The chart's own footprint bounds: min x, min y, max x, max y.
     bounds: [i32; 4],
-    /// A square inside `test`, `[x, y, side]`, its side rounded down to one of
-    /// [`CORE_SIDES`]: on a crowded page the search tries only places where it is free.
-    /// Found the first time the chart is searched on a crowded page.
-    core: std::sync::OnceLock<Option<[i32; 3]>>,
+    /// A square inside `test`, `[x, y, side]`: the largest for a quarter turn, found the first
+    /// time one is asked for; for a finer turn, one turned from its chart's first quarter
+    /// turn's (see [`finer_turns`]). Its [`Oriented::core`] lets a search try only places
+    /// where it is free.
+    square: std::sync::OnceLock<Option<[i32; 3]>>,
 }
 
 impl Oriented {
@@ -244,16 +245,79 @@ impl Oriented {
         (self.test.max_x() - self.test.min_x()).max(0) as usize * self.test.height()
     }
 
-    fn core(&self) -> Option<[i32; 3]> {
-        *self.core.get_or_init(|| {
-            let cells = self.cells();
-            if cells < CORE_MIN_CELLS {
+    fn square(&self) -> Option<[i32; 3]> {
+        *self.square.get_or_init(|| {
+            if self.cells() < CORE_MIN_CELLS {
                 return None;
             }
-            let [x, y, side] = self.test.inscribed_square(CORE_CELLS)?;
-            let s = CORE_SIDES.iter().copied().filter(|&s| s <= side).max()?;
-            Some([x, y, s])
+            self.test.inscribed_square(CORE_CELLS)
         })
+    }
+
+    /// The square with its side rounded down to one of [`CORE_SIDES`].
+    fn core(&self) -> Option<[i32; 3]> {
+        let [x, y, side] = self.square()?;
+        let s = CORE_SIDES.iter().copied().filter(|&s| s <= side).max()?;
+        Some([x, y, s])
+    }
+
+    /// A square inside this turn's footprint from `from`'s square (another turn of its chart
+    /// at the same scale), turned about its centre: the largest axis-aligned square inside the
+    /// turned one, a texel smaller for the grid, and checked against the footprint (each
+    /// row must hold it in one run), so it is inside whatever the rounding. Finding each
+    /// turn's largest square costs a step per cell: on stanford-bunny 1.0 G instructions,
+    /// more than the 0.8 G its cores saved the searches.
+    fn turned_square(&self, from: &Oriented) -> Option<[i32; 3]> {
+        if self.cells() < CORE_MIN_CELLS {
+            return None;
+        }
+        let [x, y, side] = from.square()?;
+        let half = side as f64 / 2.0;
+        // The centre in `from`'s texels, back to the chart's UVs, then into this turn's.
+        let t = [x as f64 + half - EDGE, y as f64 + half - EDGE];
+        let q = [
+            t[0] / from.scale + from.lo[0],
+            t[1] / from.scale + from.lo[1],
+        ];
+        let c = texel_position(rotate(q, -from.angle), self.angle, self.lo, self.scale);
+        let d = self.angle - from.angle;
+        let s = (side as f64 / (d.cos().abs() + d.sin().abs())).floor() as i32 - 1;
+        if s < 1 {
+            return None;
+        }
+        let (ax, ay) = (
+            (c[0] - s as f64 / 2.0).round() as i32,
+            (c[1] - s as f64 / 2.0).round() as i32,
+        );
+        let inside = |[x, y, s]: [i32; 3]| {
+            (y..y + s).all(|yy| {
+                let k = yy - self.test.y0;
+                k >= 0
+                    && (k as usize) < self.test.height()
+                    && self
+                        .test
+                        .row(k as usize)
+                        .iter()
+                        .any(|&(a, b)| a <= x && x + s <= b)
+            })
+        };
+        let mut sq = [ax, ay, s];
+        if !inside(sq) {
+            return None;
+        }
+        // Turned, a chart's largest square is seldom much smaller: grown a texel at a time
+        // (towards any corner) while it stays inside.
+        'grow: loop {
+            let [x, y, s] = sq;
+            for (dx, dy) in [(0, 0), (-1, 0), (0, -1), (-1, -1)] {
+                let wider = [x + dx, y + dy, s + 1];
+                if inside(wider) {
+                    sq = wider;
+                    continue 'grow;
+                }
+            }
+            break Some(sq);
+        }
     }
 }
 
@@ -330,7 +394,7 @@ fn orient(shape: &ChartShape, angle: f64, scale: f64, cfg: &PackConfig) -> Orien
         test,
         store,
         bounds,
-        core: std::sync::OnceLock::new(),
+        square: std::sync::OnceLock::new(),
     }
 }
 
@@ -400,7 +464,16 @@ fn best_spot(
         let core = (!squares.is_empty())
             .then(|| o.core())
             .flatten()
-            .and_then(|[x, y, side]| squares.get(&side).map(|squares| Core { x, y, squares }));
+            .and_then(|[x, y, side]| {
+                // The largest side kept that is no larger: a square at the same corner inside
+                // the chart's.
+                let squares = CORE_SIDES
+                    .iter()
+                    .rev()
+                    .filter(|&&s| s <= side)
+                    .find_map(|s| squares.get(s))?;
+                Some(Core { x, y, squares })
+            });
         let (x, y) = page.find_with(&o.test, step, &bottom, after, core)?;
         let b = y + o.test.y0;
         bottom.fetch_min(b, std::sync::atomic::Ordering::Relaxed);
@@ -434,6 +507,33 @@ fn find_on(
         best_spot(&pages[p], turns, step, &tried[p], &squares[p])
             .map(|(x, y, k)| (p, x, y, offset + k))
     })
+}
+
+/// Adds to `squares` of each page from `first` those of the cores of `turns` it lacks; returns
+/// which it added (page, side).
+fn make_squares(
+    pages: &[Page],
+    squares: &mut [FastMap<i32, Squares>],
+    first: usize,
+    turns: &[Oriented],
+) -> Vec<(usize, i32)> {
+    let mut sides: Vec<i32> = turns
+        .iter()
+        .filter_map(|o| o.core())
+        .map(|c| c[2])
+        .collect();
+    sides.sort_unstable();
+    sides.dedup();
+    let mut made = Vec::new();
+    for p in first..pages.len() {
+        for &side in &sides {
+            if !squares[p].contains_key(&side) {
+                squares[p].insert(side, Squares::new(&pages[p], side));
+                made.push((p, side));
+            }
+        }
+    }
+    made
 }
 
 /// Charts rasterised together, in parallel: a packing that fails early (most of a scale
@@ -591,19 +691,29 @@ impl<'a> Packer<'a> {
             // for them, once per scale.
             let quarter = mine.len();
             let rescue = cfg.rotate == Rotate::Any && quarter == 4;
-            let (shape, base, scale) = (&self.shapes[c], self.turns[c][0], self.scale);
+            let (shape, scale) = (&self.shapes[c], self.scale);
             let finer = &mut self.finer[c];
             // The quarter turns on the pages from `first`, then the finer turns on them.
             let mut search = |pages: &[Page],
                               tried: &[FastMap<Runs, (i32, i32)>],
-                              squares: &[FastMap<i32, Squares>],
+                              squares: &mut [FastMap<i32, Squares>],
                               first| {
                 find_on(pages, tried, squares, first, mine, step, 0).or_else(|| {
                     rescue
                         .then(|| {
-                            let finer =
-                                finer.get_or_insert_with(|| finer_turns(shape, base, scale, cfg));
-                            find_on(pages, tried, squares, first, finer, step, quarter)
+                            let finer = finer
+                                .get_or_insert_with(|| finer_turns(shape, &mine[0], scale, cfg));
+                            // Most finer turns find no place either, and a search that finds
+                            // none scans the whole page. Through their cores it tries only
+                            // where a core's square is free: the same answer, sooner. Squares
+                            // the page does not keep are made for this search alone, since
+                            // keeping them costs an update per chart placed.
+                            let made = make_squares(pages, squares, first, finer);
+                            let found = find_on(pages, tried, squares, first, finer, step, quarter);
+                            for (p, side) in made {
+                                squares[p].remove(&side);
+                            }
+                            found
                         })
                         .flatten()
                 })
@@ -1135,16 +1245,25 @@ const ATTEMPT_PATIENCE: u32 = 8;
 /// +1.26 at 128); pack stage at 32: bunny 253 -> 275 ms, cow 372 -> 502, teapot 263 -> 357.
 const RESCUE_TURNS: usize = 32;
 
-/// A chart's [`RESCUE_TURNS`] turns from `base` (its first quarter turn), less the quarter
-/// turns themselves.
-fn finer_turns(shape: &ChartShape, base: f64, scale: f64, cfg: &PackConfig) -> Vec<Oriented> {
+/// A chart's [`RESCUE_TURNS`] turns from `first` (its first quarter turn), less the quarter
+/// turns themselves, their squares turned from `first`'s (see [`Oriented::turned_square`]).
+fn finer_turns(
+    shape: &ChartShape,
+    first: &Oriented,
+    scale: f64,
+    cfg: &PackConfig,
+) -> Vec<Oriented> {
+    let base = first.angle;
+    let _ = first.square();
     (0..RESCUE_TURNS)
         .filter(|k| k % (RESCUE_TURNS / 4) != 0)
         .collect::<Vec<usize>>()
         .par_iter()
         .map(|&k| {
             let a = base + k as f64 * std::f64::consts::TAU / RESCUE_TURNS as f64;
-            orient(shape, a, scale, cfg)
+            let o = orient(shape, a, scale, cfg);
+            let _ = o.square.set(o.turned_square(first));
+            o
         })
         .collect()
 }
@@ -1615,6 +1734,93 @@ pub(crate) mod tests {
         let a = pack(&shapes(&owned), &cfg).unwrap();
         check(&owned, &a, &cfg);
         assert_eq!((a.pages, a.placements[1].page), (2, 1));
+    }
+
+    #[test]
+    fn turned_squares_lie_inside_their_turns_and_keep_the_search_exact() {
+        // A finer turn searches through a square turned from its first quarter turn's. One
+        // reaching a texel outside its footprint would skip places the chart fits; one much
+        // smaller than the largest inside would prune little.
+        let cfg = PackConfig::default();
+        let mut r = rng(31);
+        let (mut found, mut turns, mut ratio, mut placed) = (0, 0, 0.0, 0);
+        for case in 0..24 {
+            let radii: Vec<f64> = (0..6 + (r() * 14.0) as usize).map(|_| 0.6 + r()).collect();
+            let owned = vec![star(&radii, [r(), r()])];
+            let shape = &shapes(&owned)[0];
+            let scale = 8.0 + r() * 24.0;
+            let first = orient(shape, r() * std::f64::consts::TAU, scale, &cfg);
+            // A page cluttered by other charts, and the squares of every side on it.
+            let mut page = place::Page::new(160);
+            for k in 0..12 {
+                let radii: Vec<f64> = (0..8).map(|_| 0.3 + r()).collect();
+                let other = vec![star(&radii, [0.0, 0.0])];
+                let o = orient(&shapes(&other)[0], 0.0, 12.0, &cfg);
+                let (x, y) = ((r() * 140.0) as i32, (r() * 140.0) as i32);
+                if page.find(&o.test, 1).is_some() && k % 3 != 0 {
+                    page.insert(o.store(2), x, y);
+                }
+            }
+            let squares: FastMap<i32, Squares> = CORE_SIDES
+                .iter()
+                .map(|&s| (s, Squares::new(&page, s)))
+                .collect();
+            for o in finer_turns(shape, &first, scale, &cfg) {
+                turns += 1;
+                let Some([x, y, side]) = o.square() else {
+                    continue;
+                };
+                let taken: std::collections::HashSet<(i32, i32)> = o
+                    .test
+                    .rows()
+                    .enumerate()
+                    .flat_map(|(k, row)| {
+                        let y = o.test.y0 + k as i32;
+                        row.iter()
+                            .flat_map(move |&(a, b)| (a..b).map(move |x| (x, y)))
+                    })
+                    .collect();
+                for (dx, dy) in (0..side).flat_map(|dx| (0..side).map(move |dy| (dx, dy))) {
+                    assert!(
+                        taken.contains(&(x + dx, y + dy)),
+                        "case {case}, turn {}: ({}, {}) outside",
+                        o.angle,
+                        x + dx,
+                        y + dy
+                    );
+                }
+                let [_, _, largest] = o.test.inscribed_square(usize::MAX).unwrap();
+                ratio += side as f64 / largest as f64;
+                found += 1;
+                let Some([cx, cy, s]) = o.core() else {
+                    continue;
+                };
+                let core = place::Core {
+                    x: cx,
+                    y: cy,
+                    squares: &squares[&s],
+                };
+                let bottom = std::sync::atomic::AtomicI32::new(i32::MAX);
+                let full = page.find(&o.test, 1);
+                assert_eq!(
+                    page.find_with(&o.test, 1, &bottom, None, Some(core)),
+                    full,
+                    "case {case}, turn {}",
+                    o.angle
+                );
+                placed += usize::from(full.is_some());
+            }
+        }
+        assert!(found * 10 >= turns * 9, "{found} squares of {turns} turns");
+        assert!(
+            placed * 4 >= found,
+            "only {placed} of {found} searches found a place"
+        );
+        let mean = ratio / found as f64;
+        assert!(
+            mean > 0.85,
+            "turned squares {mean} of the largest on average"
+        );
     }
 
     #[test]
