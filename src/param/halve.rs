@@ -116,6 +116,8 @@ pub fn best_cut(mesh: &ChartMesh, uv: &[[f64; 2]]) -> Option<(Vec<usize>, f64)> 
     // Each piece's hull is that of the vertices its faces use: the vertices sorted once, each
     // piece's filtered in order, and a vertex is on the low side of a cut when its lowest
     // face centroid is, on the high side when its highest is.
+    let mut rim = vec![false; uv.len()];
+    mesh.boundary.iter().for_each(|&v| rim[v as usize] = true);
     let mut sorted: Vec<usize> = (0..uv.len()).collect();
     sorted.sort_by(|&a, &b| crate::pack::lexical(&uv[a], &uv[b]));
     let centroid: Vec<[f64; 2]> = mesh
@@ -142,8 +144,17 @@ pub fn best_cut(mesh: &ChartMesh, uv: &[[f64; 2]]) -> Option<(Vec<usize>, f64)> 
                 *r = (r.0.min(p), r.1.max(p));
             }
         }
-        let piece_hull = |on: &dyn Fn((f64, f64)) -> bool| {
-            let pts = sorted.iter().filter(|&&v| on(reach[v])).map(|&v| uv[v]);
+        // A piece's hull is its boundary's: the chart's boundary vertices on its side and the
+        // vertices along the cut (with faces on both sides). Any other vertex has all its
+        // faces on one side, around it in the plane (the map is injective): inside its piece.
+        let piece_hull = |on: &dyn Fn((f64, f64)) -> bool, t: f64| {
+            let pts = sorted
+                .iter()
+                .filter(|&&v| {
+                    let r = reach[v];
+                    on(r) && (rim[v] || (r.0 < t && r.1 >= t))
+                })
+                .map(|&v| uv[v]);
             hull_area(&crate::pack::hull_of_sorted(pts.collect()))
         };
         for station in 1..STATIONS {
@@ -153,7 +164,7 @@ pub fn best_cut(mesh: &ChartMesh, uv: &[[f64; 2]]) -> Option<(Vec<usize>, f64)> 
             if side.is_empty() || rest.is_empty() {
                 continue;
             }
-            let saved = whole - piece_hull(&|r| r.0 < t) - piece_hull(&|r| r.1 >= t);
+            let saved = whole - piece_hull(&|r| r.0 < t, t) - piece_hull(&|r| r.1 >= t, t);
             cuts.push((saved, side));
         }
     }
@@ -287,6 +298,41 @@ mod tests {
             for (v, t) in puv.iter().enumerate() {
                 assert_eq!(*t, uv[p.vertex_surface[v] as usize]);
             }
+        }
+        assert_eq!(saved, saved_by_every_vertex(&chart, &cuv, &side));
+    }
+
+    /// What cutting off `side` saves, from the hulls of all the pieces' vertices.
+    fn saved_by_every_vertex(mesh: &ChartMesh, uv: &[[f64; 2]], side: &[usize]) -> f64 {
+        let mut in_side = vec![false; mesh.faces.len()];
+        side.iter().for_each(|&f| in_side[f] = true);
+        let rest: Vec<usize> = (0..mesh.faces.len()).filter(|&f| !in_side[f]).collect();
+        let hull_of = |fs: &[usize]| hull_area(&crate::pack::hull(&piece(mesh, uv, fs).unwrap().1));
+        hull_area(&crate::pack::hull(uv)) - hull_of(side) - hull_of(&rest)
+    }
+
+    #[test]
+    fn a_cut_saves_what_the_hulls_of_all_its_pieces_vertices_say() {
+        // Cuts measure each piece's hull from its boundary alone: the chart's boundary on its
+        // side and the vertices along the cut. Warped grids, their hulls bent by the warp.
+        for (k, amp) in [0.0, 0.2, 0.45, 0.7].into_iter().enumerate() {
+            let (mesh, flat, _) = grid(8 + k as u32);
+            let uv: Vec<[f64; 2]> = flat
+                .iter()
+                .map(|p| {
+                    [
+                        p[0] + amp * (p[1] * 0.9).sin(),
+                        p[1] + amp * (p[0] * 1.3).cos(),
+                    ]
+                })
+                .collect();
+            assert!(validate::check_chart(&mesh.faces, &uv, &mesh.boundary).is_valid());
+            let (side, saved) = best_cut(&mesh, &uv).unwrap();
+            assert_eq!(
+                saved,
+                saved_by_every_vertex(&mesh, &uv, &side),
+                "amplitude {amp}"
+            );
         }
     }
 }
