@@ -237,15 +237,13 @@ fn energy(tris: &[Tri], uv: &[[f64; 2]], eps: f64) -> f64 {
     }
     // Per-triangle terms in parallel, summed in triangle order: the same bits as the serial
     // sum, whatever the thread count.
-    let mut terms = vec![0.0; tris.len()];
-    terms
-        .par_chunks_mut(CHUNK)
-        .zip(tris.par_chunks(CHUNK))
-        .for_each(|(out, ts)| {
-            for (o, t) in out.iter_mut().zip(ts) {
-                *o = tri_energy(t, uv, eps, k, None);
-            }
-        });
+    // (Collected rather than written into a zeroed vector: on stanford-bunny the zeroing, here
+    // and in `gradient`, cost 0.09 G instructions, against 0.54 G for the terms.)
+    let terms: Vec<f64> = tris
+        .par_iter()
+        .with_min_len(CHUNK)
+        .map(|t| tri_energy(t, uv, eps, k, None))
+        .collect();
     terms.iter().sum()
 }
 
@@ -271,15 +269,14 @@ fn gradient(tris: &[Tri], uv: &[[f64; 2]], eps: f64, g: &mut [[f64; 2]]) -> f64 
     } else {
         // Each triangle's energy and corner gradients in parallel, then added up in triangle
         // order: the same sums as the serial loop, whatever the thread count.
-        let mut terms: Vec<(f64, [[f64; 2]; 3])> = vec![(0.0, [[0.0; 2]; 3]); tris.len()];
-        terms
-            .par_chunks_mut(CHUNK)
-            .zip(tris.par_chunks(CHUNK))
-            .for_each(|(out, ts)| {
-                for ((te, corner), t) in out.iter_mut().zip(ts) {
-                    *te = tri_energy(t, uv, eps, k, Some(corner));
-                }
-            });
+        let terms: Vec<(f64, [[f64; 2]; 3])> = tris
+            .par_iter()
+            .with_min_len(CHUNK)
+            .map(|t| {
+                let mut corner = [[0.0; 2]; 3];
+                (tri_energy(t, uv, eps, k, Some(&mut corner)), corner)
+            })
+            .collect();
         for (t, (te, corner)) in tris.iter().zip(&terms) {
             e += te;
             scatter(g, t, corner);
