@@ -113,9 +113,10 @@ fn piece(mesh: &ChartMesh, uv: &[[f64; 2]], keep: &[usize]) -> Option<(ChartMesh
 pub fn best_cut(mesh: &ChartMesh, uv: &[[f64; 2]]) -> Option<(Vec<usize>, f64)> {
     let whole = hull_area(&crate::pack::hull(uv));
     let ang = crate::pack::min_rect_angle(uv);
-    // Each piece's hull is that of the vertices its faces use: the vertices sorted once, each
-    // piece's filtered in order, and a vertex is on the low side of a cut when its lowest
-    // face centroid is, on the high side when its highest is.
+    // Each piece's hull is that of the vertices its faces use (of those, the ones on its
+    // boundary: see `piece_hull`): the vertices sorted once, each piece's filtered in order,
+    // and a vertex is on the low side of a cut when its lowest face centroid is, on the high
+    // side when its highest is.
     let mut rim = vec![false; uv.len()];
     mesh.boundary.iter().for_each(|&v| rim[v as usize] = true);
     let mut sorted: Vec<usize> = (0..uv.len()).collect();

@@ -200,7 +200,8 @@ fn tri_energy(t: &Tri, uv: &[[f64; 2]], eps: f64, k: f64, grad: Option<&mut [[f6
 /// parallel with each other.
 const PARALLEL_TRIS: usize = 4096;
 
-/// Triangles per parallel work item: fixed, so the split never depends on the thread count.
+/// Least triangles per parallel work item. Each triangle's terms are its own, and they are
+/// summed in triangle order, so the split (which rayon adapts to the threads) changes no bit.
 const CHUNK: usize = 1024;
 
 /// Twice the signed UV area of one triangle.
