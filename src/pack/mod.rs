@@ -1254,6 +1254,8 @@ fn finer_turns(
     cfg: &PackConfig,
 ) -> Vec<Oriented> {
     let base = first.angle;
+    // Found before the turns are made in parallel, so that none of them waits on another
+    // finding it.
     let _ = first.square();
     (0..RESCUE_TURNS)
         .filter(|k| k % (RESCUE_TURNS / 4) != 0)

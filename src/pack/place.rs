@@ -719,13 +719,13 @@ mod tests {
         );
     }
 
-    /// A page of `n`² with `k` random blocks, and the blocks.
     /// Whether texel `x` of row `y` is taken, read from the bits alone (what the page's
     /// summaries and gaps are checked against).
     fn taken_texel(page: &Page, y: i32, x: i32) -> bool {
         page.row(y)[x as usize / 64] >> (x % 64) & 1 == 1
     }
 
+    /// A page of `n`² with `k` random blocks, and the blocks.
     fn cluttered(n: u32, k: usize, seed: u64) -> (Page, Vec<(Runs, i32, i32)>) {
         let mut page = Page::new(n);
         let mut r = crate::pack::tests::rng(seed);
