@@ -87,15 +87,13 @@ pub fn mean_value(
     }
     let a = SparseColMat::<usize, f64>::try_new_from_triplets(m, m, &trip)
         .map_err(|_| ParamError::Solve("could not assemble the mean-value system"))?;
-    let lu = a
-        .sp_lu()
-        .map_err(|_| ParamError::Solve("mean-value system is singular"))?;
-    let mut b = Mat::<f64>::zeros(m, 2);
+    let mut x = Mat::<f64>::zeros(m, 2);
     for (r, v) in rhs.iter().enumerate() {
-        b[(r, 0)] = v[0];
-        b[(r, 1)] = v[1];
+        x[(r, 0)] = v[0];
+        x[(r, 1)] = v[1];
     }
-    let x = lu.solve(&b);
+    super::sparse::lu_solve(a.as_ref(), x.as_mut())
+        .ok_or(ParamError::Solve("mean-value system is singular"))?;
     for v in 0..n {
         if idx[v] != u32::MAX {
             uv[v] = [x[(idx[v] as usize, 0)], x[(idx[v] as usize, 1)]];

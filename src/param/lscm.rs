@@ -7,12 +7,12 @@
 //! sparse Cholesky factorisation (faer) solves u and v together. A holomorphic map keeps
 //! orientation, so triangles wound counter-clockwise come out with positive UV area.
 
-use faer::Side;
 use faer::prelude::*;
 use faer::sparse::{SparseColMat, SymbolicSparseColMat};
 
 use super::ParamError;
 use super::adjacency::Adjacency;
+use super::sparse::Cholesky;
 use crate::geom::{cross, dot, norm, normalize, sub};
 
 /// Flattens a disk-shaped triangle mesh; `boundary` is its boundary loop (vertex ids, in
@@ -141,11 +141,11 @@ pub fn lscm(
     }
     let symbolic = SymbolicSparseColMat::<usize>::new_checked(2 * m, 2 * m, col_ptr, None, row_idx);
     let k = SparseColMat::<usize, f64>::new(symbolic, val);
-    let llt = k
-        .sp_cholesky(Side::Lower)
-        .map_err(|_| ParamError::Solve("LSCM normal equations are not positive definite"))?;
-    let b = Col::<f64>::from_fn(2 * m, |i| rhs[i]);
-    let x = llt.solve(&b);
+    let llt = Cholesky::new(k.as_ref()).ok_or(ParamError::Solve(
+        "LSCM normal equations are not positive definite",
+    ))?;
+    let mut x = Col::<f64>::from_fn(2 * m, |i| rhs[i]);
+    llt.solve_in_place(x.as_mat_mut());
     let mut uv = vec![[0.0; 2]; n];
     for v in 0..n {
         match free[v] {

@@ -30,6 +30,7 @@ pub mod halve;
 pub mod lscm;
 pub mod refine;
 mod slit;
+mod sparse;
 
 use std::sync::Arc;
 

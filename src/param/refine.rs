@@ -18,20 +18,19 @@
 //! instead of diffusing a correction a ring of triangles per step, and converges in a fraction
 //! of the iterations plain L-BFGS needs.
 
-use faer::Side;
 use faer::prelude::*;
-use faer::sparse::linalg::solvers::Llt;
 use faer::sparse::{SparseColMat, SymbolicSparseColMat};
 use rayon::prelude::*;
 
 use super::adjacency::Adjacency;
+use super::sparse::Cholesky;
 use crate::geom::{cross, dot, norm, normalize, sub};
 
 /// The factorised Dirichlet Laplacian K = Σ_T A_T G_Tᵀ G_T (G_T the gradient of a linear
 /// function on T), plus a tiny multiple of the identity for its constant null space (the
 /// energy's gradient has no constant part, as the energy ignores translation).
 struct Precond {
-    llt: Llt<usize, f64>,
+    llt: Cholesky,
     /// K's lower triangle, for products K·s.
     lower: Vec<(u32, u32, f64)>,
 }
@@ -78,7 +77,7 @@ impl Precond {
         }
         let symbolic = SymbolicSparseColMat::<usize>::new_checked(n, n, col_ptr, None, row_idx);
         let k = SparseColMat::<usize, f64>::new(symbolic, val);
-        let llt = k.sp_cholesky(Side::Lower).ok()?;
+        let llt = Cholesky::new(k.as_ref())?;
         Some(Precond { llt, lower })
     }
 
