@@ -1,0 +1,46 @@
+#!/usr/bin/env bash
+# Outputs against the CPU: every corpus mesh (or the meshes given) unwrapped natively and
+# under qemu-user emulating older x86-64 CPUs, the outputs compared byte for byte. faer and
+# glibc pick code paths by the CPU's instructions when the program starts (see
+# src/param/sparse.rs); a difference here is an output that a build farm of mixed machines
+# would not reproduce.
+#
+#   benches/cpus.sh [MESH...]
+#
+# CPU models: Nehalem (SSE4.2, no AVX or FMA: faer's and glibc's scalar paths) and Haswell
+# (AVX2 and FMA); qemu's TCG has no AVX-512, so that path is not covered. Needs qemu-user
+# (Debian: apt-get install qemu-user) and a release build. Exits non-zero on any difference.
+set -euo pipefail
+here=$(cd "$(dirname "$0")" && pwd)
+root=$(cd "$here/.." && pwd)
+meshes=${UNFOLD_MESHES:-$root/../shared/meshes}
+command -v qemu-x86_64 > /dev/null || { echo "qemu-x86_64 not found (apt-get install qemu-user)" >&2; exit 2; }
+(cd "$root" && cargo build --release --quiet)
+bin=$root/target/release/unfold
+out=$(mktemp -d)
+trap 'rm -rf "$out"' EXIT
+if [ $# -eq 0 ]; then
+    set -- "$meshes"/*.obj
+fi
+bad=0
+for m in "$@"; do
+    n=$(basename "$m")
+    # Each run in a folder of its own under the same file name: a .gltf names its .bin.
+    mkdir -p "$out/native/$n"
+    "$bin" unwrap "$m" -o "$out/native/$n/$n" > /dev/null 2>&1 || { echo "$n: native unwrap failed"; bad=1; continue; }
+    line="$n:"
+    for cpu in Nehalem Haswell; do
+        mkdir -p "$out/$cpu/$n"
+        if ! qemu-x86_64 -cpu "$cpu" "$bin" unwrap "$m" -o "$out/$cpu/$n/$n" > /dev/null 2>&1; then
+            line="$line $cpu failed"
+            bad=1
+        elif diff -r -q "$out/native/$n" "$out/$cpu/$n" > /dev/null; then
+            line="$line $cpu same"
+        else
+            line="$line $cpu DIFFERENT"
+            bad=1
+        fi
+    done
+    echo "$line"
+done
+exit $bad
