@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Outputs against the CPU: every corpus mesh (or the meshes given) unwrapped natively and
-# under qemu-user emulating older x86-64 CPUs, the outputs compared byte for byte. faer and
+# under qemu-user emulating older x86-64 CPUs, the outputs compared byte for byte; then the
+# README's main job (configs/samples.toml: GLBs and PNG previews) the same way. faer and
 # glibc pick code paths by the CPU's instructions when the program starts (see
 # src/param/sparse.rs); a difference here is an output that a build farm of mixed machines
 # would not reproduce.
@@ -43,4 +44,22 @@ for m in "$@"; do
     done
     echo "$line"
 done
+# The batch: meshes and previews (report.json, report.html and the .unfold records of what
+# was built hold timings and paths).
+for cpu in native Nehalem Haswell; do
+    sed "s|^output = .*|output = \"$out/samples-$cpu\"|" "$root/configs/samples.toml" > "$out/samples-$cpu.toml"
+    run=("$bin" run "$out/samples-$cpu.toml")
+    [ "$cpu" = native ] || run=(qemu-x86_64 -cpu "$cpu" "${run[@]}")
+    (cd "$root" && "${run[@]}" > /dev/null 2>&1) || { echo "samples: $cpu run failed"; bad=1; }
+done
+line="configs/samples.toml:"
+for cpu in Nehalem Haswell; do
+    if diff -r -q -x 'report.*' -x .unfold "$out/samples-native" "$out/samples-$cpu" > /dev/null; then
+        line="$line $cpu same"
+    else
+        line="$line $cpu DIFFERENT"
+        bad=1
+    fi
+done
+echo "$line"
 exit $bad
