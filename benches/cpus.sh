@@ -24,6 +24,18 @@ if [ $# -eq 0 ]; then
     set -- "$meshes"/*.obj
 fi
 bad=0
+# Adds "CPU same" or "CPU DIFFERENT" to $line: folders $2 and $3 compared, with diff's
+# options after them.
+compare() {
+    local cpu=$1 a=$2 b=$3
+    shift 3
+    if diff -r -q "$@" "$a" "$b" > /dev/null; then
+        line="$line $cpu same"
+    else
+        line="$line $cpu DIFFERENT"
+        bad=1
+    fi
+}
 for m in "$@"; do
     n=$(basename "$m")
     # Each run in a folder of its own under the same file name: a .gltf names its .bin.
@@ -32,13 +44,10 @@ for m in "$@"; do
     line="$n:"
     for cpu in Nehalem Haswell; do
         mkdir -p "$out/$cpu/$n"
-        if ! qemu-x86_64 -cpu "$cpu" "$bin" unwrap "$m" -o "$out/$cpu/$n/$n" > /dev/null 2>&1; then
-            line="$line $cpu failed"
-            bad=1
-        elif diff -r -q "$out/native/$n" "$out/$cpu/$n" > /dev/null; then
-            line="$line $cpu same"
+        if qemu-x86_64 -cpu "$cpu" "$bin" unwrap "$m" -o "$out/$cpu/$n/$n" > /dev/null 2>&1; then
+            compare "$cpu" "$out/native/$n" "$out/$cpu/$n"
         else
-            line="$line $cpu DIFFERENT"
+            line="$line $cpu failed"
             bad=1
         fi
     done
@@ -54,12 +63,7 @@ for cpu in native Nehalem Haswell; do
 done
 line="configs/samples.toml:"
 for cpu in Nehalem Haswell; do
-    if diff -r -q -x 'report.*' -x .unfold "$out/samples-native" "$out/samples-$cpu" > /dev/null; then
-        line="$line $cpu same"
-    else
-        line="$line $cpu DIFFERENT"
-        bad=1
-    fi
+    compare "$cpu" "$out/samples-native" "$out/samples-$cpu" -x 'report.*' -x .unfold
 done
 echo "$line"
 exit $bad
