@@ -68,7 +68,11 @@ fn lscm_only_100k(b: divan::Bencher) {
         .bench(|| {
             inputs
                 .iter()
-                .map(|(p, f, bl)| unfold::param::lscm::lscm(p, f, bl).expect("solves").len())
+                .map(|(p, f, bl)| {
+                    unfold::param::lscm::lscm(p, f, bl, true)
+                        .expect("solves")
+                        .len()
+                })
                 .sum::<usize>()
         });
 }

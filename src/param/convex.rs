@@ -11,10 +11,12 @@ use crate::geom::{dot, norm, sub};
 
 /// Flattens a disk onto the unit circle's interior; `boundary` is its loop in order (counter-
 /// clockwise with respect to the faces' winding), which goes on the circle counter-clockwise.
+/// `portable`: the solve does not depend on the CPU (`[param] portable_solves`).
 pub fn mean_value(
     positions: &[[f64; 3]],
     faces: &[[u32; 3]],
     boundary: &[u32],
+    portable: bool,
 ) -> Result<Vec<[f64; 2]>, ParamError> {
     let n = positions.len();
     if boundary.len() < 3 {
@@ -92,7 +94,7 @@ pub fn mean_value(
         x[(r, 0)] = v[0];
         x[(r, 1)] = v[1];
     }
-    super::sparse::lu_solve(a.as_ref(), x.as_mut())
+    super::sparse::lu_solve(a.as_ref(), x.as_mut(), portable)
         .ok_or(ParamError::Solve("mean-value system is singular"))?;
     for v in 0..n {
         if idx[v] != u32::MAX {

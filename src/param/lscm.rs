@@ -16,11 +16,13 @@ use super::sparse::Cholesky;
 use crate::geom::{cross, dot, norm, normalize, sub};
 
 /// Flattens a disk-shaped triangle mesh; `boundary` is its boundary loop (vertex ids, in
-/// order). Returns a UV per vertex at about the 3D scale.
+/// order). Returns a UV per vertex at about the 3D scale. `portable`: the solve does not
+/// depend on the CPU (`[param] portable_solves`).
 pub fn lscm(
     positions: &[[f64; 3]],
     faces: &[[u32; 3]],
     boundary: &[u32],
+    portable: bool,
 ) -> Result<Vec<[f64; 2]>, ParamError> {
     let n = positions.len();
     if boundary.len() < 3 || n < 3 {
@@ -141,7 +143,7 @@ pub fn lscm(
     }
     let symbolic = SymbolicSparseColMat::<usize>::new_checked(2 * m, 2 * m, col_ptr, None, row_idx);
     let k = SparseColMat::<usize, f64>::new(symbolic, val);
-    let llt = Cholesky::new(k.as_ref()).ok_or(ParamError::Solve(
+    let llt = Cholesky::new(k.as_ref(), portable).ok_or(ParamError::Solve(
         "LSCM normal equations are not positive definite",
     ))?;
     let mut x = Col::<f64>::from_fn(2 * m, |i| rhs[i]);

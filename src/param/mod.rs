@@ -141,6 +141,11 @@ pub struct ParamConfig {
     /// `max_chart_stretch` are slit before they are split, and stay whole when that is
     /// enough (see `slit`). Negative turns both off.
     pub slit_conformal: f64,
+    /// Factorise charts of up to 25k vertices with faer's simplicial Cholesky and LU, whose
+    /// results do not depend on the CPU, instead of letting faer pick its faster supernodal
+    /// ones with CPU-chosen (AVX-512 or AVX2) kernels (see `sparse`). false: faster on
+    /// charts of over about 10k faces, and their UVs may differ between CPU generations.
+    pub portable_solves: bool,
 }
 
 impl Default for ParamConfig {
@@ -157,6 +162,7 @@ impl Default for ParamConfig {
             refine_iterations: 20,
             absorb_share: 0.003,
             slit_conformal: 0.005,
+            portable_solves: true,
         }
     }
 }
@@ -305,11 +311,16 @@ struct FirstMap {
     distortion: (f64, f64),
 }
 
-fn first_map(surface: &Surface, chart: &ChartMesh, method: Method) -> Option<FirstMap> {
+fn first_map(
+    surface: &Surface,
+    chart: &ChartMesh,
+    method: Method,
+    portable: bool,
+) -> Option<FirstMap> {
     let pos = chart_positions(surface, chart);
     let uv = match method {
-        Method::Lscm => lscm::lscm(&pos, &chart.faces, &chart.boundary),
-        Method::MeanValue => convex::mean_value(&pos, &chart.faces, &chart.boundary),
+        Method::Lscm => lscm::lscm(&pos, &chart.faces, &chart.boundary, portable),
+        Method::MeanValue => convex::mean_value(&pos, &chart.faces, &chart.boundary, portable),
     }
     .ok()?;
     let check = validate::check_chart(&chart.faces, &uv, &chart.boundary);
@@ -338,7 +349,7 @@ fn attempt(
         surface,
         chart,
         method,
-        first_map(surface, chart, method)?,
+        first_map(surface, chart, method, cfg.portable_solves)?,
         cfg,
     ))
 }
@@ -401,7 +412,7 @@ fn refiner_for(pos: &[[f64; 3]], ch: &ChartMesh, cfg: &ParamConfig) -> Option<Re
     if cfg.refine_iterations == 0 || ch.faces.len() < 2 {
         return None;
     }
-    Refiner::new(pos, &ch.faces)
+    Refiner::new(pos, &ch.faces, cfg.portable_solves)
 }
 
 /// Scales a valid map to the 3D area, then minimises the distortion energy from there with
@@ -639,7 +650,7 @@ pub fn flatten_with(
                     cut::across_hole(surface, topo, &geom.centroid, &ch.face_surface)
                         .or_else(|| cut::pinch(surface, topo, &ch.face_surface))
                         .or(crossings[ci])
-                        .or_else(|| boundary_crossing_faces(surface, ch))
+                        .or_else(|| boundary_crossing_faces(surface, ch, cfg.portable_solves))
                 })
                 .flatten();
             let small = ch.face_surface.len() <= SMALL_SPLIT_FACES;
@@ -673,7 +684,7 @@ pub fn flatten_with(
                     defect
                         .or_else(|| cut::pinch(surface, topo, &ch.face_surface))
                         .or(crossings[ci])
-                        .or_else(|| boundary_crossing_faces(surface, ch))
+                        .or_else(|| boundary_crossing_faces(surface, ch, cfg.portable_solves))
                 });
                 match seeds {
                     Some(Some(seeds)) => segment::split_faces_between(
@@ -914,8 +925,12 @@ fn largest_first<T: Send, R: Send>(
 
 /// The surface faces on the two boundary edges that cross in the chart's LSCM map, when
 /// they are two faces.
-fn boundary_crossing_faces(surface: &Surface, ch: &ChartMesh) -> Option<(u32, u32)> {
-    crossing_faces(ch, &first_map(surface, ch, Method::Lscm)?.uv)
+fn boundary_crossing_faces(
+    surface: &Surface,
+    ch: &ChartMesh,
+    portable: bool,
+) -> Option<(u32, u32)> {
+    crossing_faces(ch, &first_map(surface, ch, Method::Lscm, portable)?.uv)
 }
 
 /// Two surface faces.
@@ -1070,7 +1085,7 @@ pub(crate) mod tests {
     #[test]
     fn lscm_maps_a_planar_chart_isometrically() {
         let (pos, faces, boundary) = tilted_grid(8);
-        let uv = lscm::lscm(&pos, &faces, &boundary).unwrap();
+        let uv = lscm::lscm(&pos, &faces, &boundary, true).unwrap();
         let d = stretch_and_conformal(&pos, &faces, &uv);
         assert!((d.stretch_l2.unwrap() - 1.0).abs() < 1e-9, "{d:?}");
         assert!((d.stretch_linf.unwrap() - 1.0).abs() < 1e-9, "{d:?}");
@@ -1096,7 +1111,7 @@ pub(crate) mod tests {
     #[test]
     fn mean_value_map_is_valid_on_a_planar_chart() {
         let (pos, faces, boundary) = tilted_grid(8);
-        let uv = convex::mean_value(&pos, &faces, &boundary).unwrap();
+        let uv = convex::mean_value(&pos, &faces, &boundary, true).unwrap();
         assert!(validate::check_chart(&faces, &uv, &boundary).is_valid());
     }
 
@@ -1138,13 +1153,13 @@ pub(crate) mod tests {
                 [r * a.cos(), r * a.sin(), 6.0 * v]
             });
             // LSCM's map scaled to the chart's area, as flattening starts the refinement.
-            let mut start = lscm::lscm(&pos, &faces, &b).unwrap();
+            let mut start = lscm::lscm(&pos, &faces, &b, true).unwrap();
             normalise_faces(&pos, &faces, &mut start);
             let before = stretch_and_conformal(&pos, &faces, &start)
                 .stretch_l2
                 .unwrap();
             for iterations in [5, 10, 20] {
-                let uv = refine::refine(&pos, &faces, &start, 0.98, iterations).unwrap();
+                let uv = refine::refine(&pos, &faces, &start, 0.98, iterations, true).unwrap();
                 assert!(validate::check_chart(&faces, &uv, &b).is_valid());
                 let after = stretch_and_conformal(&pos, &faces, &uv).stretch_l2.unwrap();
                 assert!(
@@ -1173,9 +1188,9 @@ pub(crate) mod tests {
                 + 0.08 * (7.1 * x).sin() * (6.3 * y).sin();
             [x, y, z]
         });
-        let start = lscm::lscm(&pos, &faces, &b).unwrap();
+        let start = lscm::lscm(&pos, &faces, &b, true).unwrap();
         let excess = |iterations| {
-            let uv = refine::refine(&pos, &faces, &start, 0.98, iterations).unwrap();
+            let uv = refine::refine(&pos, &faces, &start, 0.98, iterations, true).unwrap();
             assert!(validate::check_chart(&faces, &uv, &b).is_valid());
             stretch_and_conformal(&pos, &faces, &uv).stretch_l2.unwrap() - 1.0
         };
@@ -1197,7 +1212,7 @@ pub(crate) mod tests {
             let a = u * 2.5;
             [a.cos(), a.sin(), 2.0 * v]
         });
-        let uv = lscm::lscm(&pos, &faces, &b).unwrap();
+        let uv = lscm::lscm(&pos, &faces, &b, true).unwrap();
         let d = stretch_and_conformal(&pos, &faces, &uv);
         assert!(d.conformal_max.unwrap() < 1.0 + 1e-9, "{d:?}");
         assert!(d.stretch_l2.unwrap() < 1.0 + 1e-9, "{d:?}");
@@ -1214,7 +1229,7 @@ pub(crate) mod tests {
                 let l = (1.0 + x * x + y * y).sqrt();
                 [x / l, y / l, 1.0 / l]
             });
-            let uv = lscm::lscm(&pos, &faces, &b).unwrap();
+            let uv = lscm::lscm(&pos, &faces, &b, true).unwrap();
             assert!(validate::check_chart(&faces, &uv, &b).is_valid());
             stretch_and_conformal(&pos, &faces, &uv)
         };

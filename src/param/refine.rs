@@ -36,7 +36,7 @@ struct Precond {
 }
 
 impl Precond {
-    fn new(tris: &[Tri], n: usize) -> Option<Precond> {
+    fn new(tris: &[Tri], n: usize, portable: bool) -> Option<Precond> {
         let faces: Vec<[u32; 3]> = tris.iter().map(|t| t.v.map(|v| v as u32)).collect();
         let adj = Adjacency::new(n, &faces);
         let mut entry = vec![0.0; adj.len()];
@@ -77,7 +77,7 @@ impl Precond {
         }
         let symbolic = SymbolicSparseColMat::<usize>::new_checked(n, n, col_ptr, None, row_idx);
         let k = SparseColMat::<usize, f64>::new(symbolic, val);
-        let llt = Cholesky::new(k.as_ref())?;
+        let llt = Cholesky::new(k.as_ref(), portable)?;
         Some(Precond { llt, lower })
     }
 
@@ -341,15 +341,16 @@ fn max_step(tris: &[Tri], uv: &[[f64; 2]], dir: &[[f64; 2]]) -> f64 {
 
 /// Minimises eq. (9) from `uv` (which must be flip-free and counter-clockwise) for
 /// `iterations` L-BFGS steps, more while they are fast (see [`EXTEND`]); returns the refined
-/// UVs, never worse in energy than the start.
+/// UVs, never worse in energy than the start. `portable` as for [`Refiner::new`].
 pub fn refine(
     positions: &[[f64; 3]],
     faces: &[[u32; 3]],
     uv: &[[f64; 2]],
     eps: f64,
     iterations: u32,
+    portable: bool,
 ) -> Option<Vec<[f64; 2]>> {
-    Refiner::new(positions, faces)?.run(uv, eps, iterations)
+    Refiner::new(positions, faces, portable)?.run(uv, eps, iterations)
 }
 
 /// One chart's refinement problem. Its triangle constants and factorised preconditioner
@@ -360,16 +361,20 @@ pub struct Refiner {
     tris: Vec<Tri>,
     vertices: usize,
     precond: std::sync::OnceLock<Option<Precond>>,
+    /// The preconditioner's factorisation does not depend on the CPU (see `sparse`).
+    portable: bool,
 }
 
 impl Refiner {
-    /// `None` when a triangle has no area.
-    pub fn new(positions: &[[f64; 3]], faces: &[[u32; 3]]) -> Option<Refiner> {
+    /// `None` when a triangle has no area. `portable`: the preconditioner's factorisation does
+    /// not depend on the CPU (`[param] portable_solves`).
+    pub fn new(positions: &[[f64; 3]], faces: &[[u32; 3]], portable: bool) -> Option<Refiner> {
         let tris = setup(positions, faces)?;
         Some(Refiner {
             tris,
             vertices: positions.len(),
             precond: std::sync::OnceLock::new(),
+            portable,
         })
     }
 
@@ -377,7 +382,7 @@ impl Refiner {
     pub fn run(&self, uv: &[[f64; 2]], eps: f64, iterations: u32) -> Option<Vec<[f64; 2]>> {
         let precond = || {
             self.precond
-                .get_or_init(|| Precond::new(&self.tris, self.vertices))
+                .get_or_init(|| Precond::new(&self.tris, self.vertices, self.portable))
                 .as_ref()
         };
         lbfgs(&self.tris, precond, uv, eps, iterations)
@@ -590,7 +595,7 @@ mod tests {
         let uv = [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]];
         let tris = setup(&pos, &faces).unwrap();
         assert!(energy(&tris, &uv, 0.5) < 1e-24);
-        let r = refine(&pos, &faces, &uv, 0.5, 10).unwrap();
+        let r = refine(&pos, &faces, &uv, 0.5, 10, true).unwrap();
         for (a, b) in r.iter().zip(&uv) {
             assert!((a[0] - b[0]).abs() < 1e-12 && (a[1] - b[1]).abs() < 1e-12);
         }
@@ -610,7 +615,7 @@ mod tests {
                 ]
             })
             .collect();
-        assert_eq!(refine(&pos, &faces, &uv, 0.98, 20).unwrap(), uv);
+        assert_eq!(refine(&pos, &faces, &uv, 0.98, 20, true).unwrap(), uv);
     }
 
     /// On a curved chart the preconditioned iteration gets most of the way in a few steps:
@@ -634,8 +639,8 @@ mod tests {
         let eps = 0.98;
         let e = |uv: &[[f64; 2]]| energy(&tris, uv, eps);
         let e0 = e(&start);
-        let best = e(&refine(&pos, &faces, &start, eps, 400).unwrap());
-        let few = e(&refine(&pos, &faces, &start, eps, 20).unwrap());
+        let best = e(&refine(&pos, &faces, &start, eps, 400, true).unwrap());
+        let few = e(&refine(&pos, &faces, &start, eps, 20, true).unwrap());
         assert!(best < e0, "{best} vs {e0}");
         let left = (few - best) / (e0 - best);
         assert!(

@@ -112,7 +112,7 @@ pub(super) fn slit_chart(
         let Ok((slit_ch, slit_seams)) = cut::slit(surface, topo, chart, cur, &path) else {
             break;
         };
-        let Some(first) = first_map(surface, &slit_ch, Method::Lscm) else {
+        let Some(first) = first_map(surface, &slit_ch, Method::Lscm, cfg.portable_solves) else {
             break;
         };
         let e = (goal.excess)(first.distortion.0, first.distortion.1);

@@ -31,23 +31,29 @@ use faer::{Conj, MatMut, Par, Side};
 /// same run to run on one machine, not across CPU generations.
 pub const PORTABLE_UNKNOWNS: usize = 50_000;
 
-/// faer's choice between its simplicial and supernodal factorisations for `n` unknowns.
-fn threshold(n: usize) -> SupernodalThreshold {
-    if n <= PORTABLE_UNKNOWNS {
+/// faer's choice between its simplicial and supernodal factorisations for `n` unknowns,
+/// `portable` or not.
+fn threshold(n: usize, portable: bool) -> SupernodalThreshold {
+    if portable && n <= PORTABLE_UNKNOWNS {
         SupernodalThreshold::FORCE_SIMPLICIAL
     } else {
         SupernodalThreshold::AUTO
     }
 }
 
-/// Solves A·X = `rhs` in place for the square matrix `a` by sparse LU with partial pivoting;
+/// Solves A·X = `rhs` in place for the square matrix `a` by sparse LU with partial pivoting
+/// (`portable`: simplicial up to [`PORTABLE_UNKNOWNS`]);
 /// `None` when `a` is singular (faer leaves a vanished pivot to make the solution infinite or
 /// NaN) or the factors do not fit in memory.
-pub(super) fn lu_solve(a: SparseColMatRef<'_, usize, f64>, mut rhs: MatMut<'_, f64>) -> Option<()> {
+pub(super) fn lu_solve(
+    a: SparseColMatRef<'_, usize, f64>,
+    mut rhs: MatMut<'_, f64>,
+    portable: bool,
+) -> Option<()> {
     let symbolic = factorize_symbolic_lu(
         a.symbolic(),
         LuSymbolicParams {
-            supernodal_flop_ratio_threshold: threshold(a.nrows()),
+            supernodal_flop_ratio_threshold: threshold(a.nrows(), portable),
             ..Default::default()
         },
     )
@@ -73,15 +79,16 @@ pub(super) struct Cholesky {
 }
 
 impl Cholesky {
-    /// Factorises the matrix whose lower triangle is `lower`; `None` when it is not positive
-    /// definite (a pivot that is not positive) or the factor does not fit in memory.
-    pub fn new(lower: SparseColMatRef<'_, usize, f64>) -> Option<Cholesky> {
+    /// Factorises the matrix whose lower triangle is `lower` (`portable`: simplicially up to
+    /// [`PORTABLE_UNKNOWNS`]); `None` when it is not positive definite (a pivot that is not
+    /// positive) or the factor does not fit in memory.
+    pub fn new(lower: SparseColMatRef<'_, usize, f64>, portable: bool) -> Option<Cholesky> {
         let symbolic = factorize_symbolic_cholesky(
             lower.symbolic(),
             Side::Lower,
             SymmetricOrdering::Amd,
             CholeskySymbolicParams {
-                supernodal_flop_ratio_threshold: threshold(lower.nrows()),
+                supernodal_flop_ratio_threshold: threshold(lower.nrows(), portable),
                 ..Default::default()
             },
         )
@@ -182,8 +189,10 @@ mod tests {
             auto.raw(),
             faer::sparse::linalg::cholesky::SymbolicCholeskyRaw::Supernodal(_)
         ));
-        let llt = Cholesky::new(a.as_ref()).unwrap();
+        let llt = Cholesky::new(a.as_ref(), true).unwrap();
         assert!(llt.is_simplicial());
+        // Not portable: faer's choice.
+        assert!(!Cholesky::new(a.as_ref(), false).unwrap().is_simplicial());
         // A x = b for a known x, through the whole matrix (both triangles).
         let x: Vec<f64> = (0..n)
             .map(|i| ((i * 37) % 101) as f64 / 50.0 - 1.0)
@@ -228,7 +237,7 @@ mod tests {
                 b[(i, 1)] -= v * xj;
             }
         }
-        lu_solve(a.as_ref(), b.as_mut()).unwrap();
+        lu_solve(a.as_ref(), b.as_mut(), true).unwrap();
         let err = (0..n)
             .map(|i| (b[(i, 0)] - x[i]).abs().max((b[(i, 1)] + x[i]).abs()))
             .fold(0.0, f64::max);
@@ -238,7 +247,7 @@ mod tests {
         // [[1, 2], [2, 4]]: rank one.
         let singular = SparseColMat::<usize, f64>::new(symbolic, vec![1.0, 2.0, 2.0, 4.0]);
         let mut rhs = Mat::<f64>::zeros(2, 1);
-        assert!(lu_solve(singular.as_ref(), rhs.as_mut()).is_none());
+        assert!(lu_solve(singular.as_ref(), rhs.as_mut(), true).is_none());
     }
 
     #[test]
@@ -246,6 +255,6 @@ mod tests {
         let symbolic = SymbolicSparseColMat::new_checked(2, 2, vec![0, 2, 3], None, vec![0, 1, 1]);
         // [[1, 2], [2, 1]]: eigenvalues 3 and -1.
         let a = SparseColMat::<usize, f64>::new(symbolic, vec![1.0, 2.0, 1.0]);
-        assert!(Cholesky::new(a.as_ref()).is_none());
+        assert!(Cholesky::new(a.as_ref(), true).is_none());
     }
 }

@@ -203,8 +203,9 @@ pub fn in_shard(name: &str, k: u32, n: u32) -> bool {
 /// another boundary edge makes the map invalid. 35: UVs are rounded to f32 without turning a
 /// sliver over; a closed tetrahedral chart is cut open; a piece no map flattens past the split
 /// depth is split on (assets that failed with these now succeed). 36: charts are cut in two
-/// where the pieces pack denser (`[pack] halve_charts`).
-const OUTPUT_REVISION: u32 = 36;
+/// where the pieces pack denser (`[pack] halve_charts`). 37: charts that faer factorised
+/// supernodally are factorised simplicially (`[param] portable_solves`: last bits of their UVs).
+const OUTPUT_REVISION: u32 = 37;
 
 /// The asset's content key: unfold's version, the run settings, the effective config, the
 /// input's bytes and those of the files a `.gltf` references. `None` if the input cannot be

@@ -402,7 +402,7 @@ fn flatten_ramp(turns: f64, tail: f64) -> Flattened {
     let ch = &c.charts[0];
     let pos = param::chart_positions(&s, ch);
     let b = &ch.boundary;
-    let raw = param::lscm::lscm(&pos, &ch.faces, b).unwrap();
+    let raw = param::lscm::lscm(&pos, &ch.faces, b, true).unwrap();
     let check = unfold::validate::check_chart(&ch.faces, &raw, b);
     assert!(
         !check.is_valid(),
