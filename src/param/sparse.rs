@@ -1,6 +1,7 @@
 //! The flattening's sparse factorisations: Cholesky for LSCM's normal equations and the
 //! refinement's Laplacian preconditioner, LU for the mean-value map. Simplicial up to
-//! [`PORTABLE_UNKNOWNS`], so that outputs do not depend on the CPU.
+//! [`PORTABLE_UNKNOWNS`], so that outputs do not depend on the CPU, unless `[param]
+//! portable_solves` is off.
 //!
 //! faer picks a supernodal factorisation for factors dense enough to pay for it (from charts
 //! of about 10k faces), and computes its dense blocks with matrix kernels it chooses at run
