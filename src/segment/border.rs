@@ -487,7 +487,7 @@ impl Flow {
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::*;
     use crate::mesh::Mesh;
     use crate::mesh::clean::{CleanConfig, clean};
@@ -496,7 +496,7 @@ mod tests {
 
     /// A flat n×n grid of unit squares (two triangles each, face 2k and 2k+1 in square k), its
     /// face geometry and twins.
-    fn grid(n: u32, cfg: &SegmentConfig) -> (FaceGeom, Vec<u32>) {
+    pub(crate) fn grid(n: u32, cfg: &SegmentConfig) -> (FaceGeom, Vec<u32>) {
         let (pos, faces, _) =
             crate::param::tests::grid_surface(n, |u, v| [u * n as f64, v * n as f64, 0.0]);
         let mesh = Mesh::from_triangles(pos, faces, "grid");

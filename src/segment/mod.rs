@@ -346,7 +346,18 @@ struct Grower<'a> {
     charts: Vec<ChartState>,
 }
 
-impl Grower<'_> {
+impl<'a> Grower<'a> {
+    fn new(geom: &'a FaceGeom, twin: &'a [u32], cfg: &'a SegmentConfig) -> Grower<'a> {
+        Grower {
+            geom,
+            twin,
+            cfg,
+            cos_max: cfg.max_angle.clamp(1.0, 179.0).to_radians().cos(),
+            face_chart: vec![NONE; geom.area.len()],
+            charts: Vec::new(),
+        }
+    }
+
     /// Cost of adding face `f` to chart `c`, or `None` when a hard limit forbids it.
     fn cost(&self, f: u32, c: u32) -> Option<f64> {
         let g = self.geom;
@@ -434,13 +445,16 @@ impl Grower<'_> {
     }
 
     /// Grows every chart from its seed until no candidate is cheap enough, then seeds the
-    /// leftover regions and repeats until every face belongs to a chart.
-    fn grow_all(&mut self, seeds: &[u32]) {
+    /// leftover regions and repeats until every face belongs to a chart. Returns the faces
+    /// its sweeps for seeds visited, at most [`SWEEP_BUDGET`] per face and one last sweep.
+    fn grow_all(&mut self, seeds: &[u32]) -> usize {
         let nf = self.face_chart.len();
         self.face_chart = vec![NONE; nf];
         self.charts.clear();
         let mut heap = BinaryHeap::new();
         let mut pending: Vec<u32> = seeds.to_vec();
+        // Faces the rounds' sweeps for new seeds have visited.
+        let mut swept = 0usize;
         loop {
             for &s in &pending {
                 if self.face_chart[s as usize] == NONE {
@@ -448,27 +462,46 @@ impl Grower<'_> {
                     self.push_neighbours(s, &mut heap);
                 }
             }
-            while let Some(cand) = heap.pop() {
-                if self.face_chart[cand.face as usize] != NONE {
-                    continue;
-                }
-                // The chart may have changed since this was pushed: re-price it, and queue it
-                // again when it has grown dearer (beyond REPRICE_SLACK).
-                match self.cost(cand.face, cand.chart) {
-                    Some(cost) if cost <= self.cfg.max_cost => {
-                        if cost > cand.cost + REPRICE_SLACK {
-                            heap.push(Candidate { cost, ..cand });
-                            continue;
-                        }
-                        self.add(cand.face, cand.chart);
-                        self.push_neighbours(cand.face, &mut heap);
-                    }
-                    _ => {}
-                }
+            self.grow(&mut heap);
+            let unassigned = self.face_chart.iter().filter(|&&c| c == NONE).count();
+            if unassigned == 0 {
+                return swept;
             }
+            if swept + unassigned > SWEEP_BUDGET * nf {
+                // Rounds have stopped paying for their sweeps: seed the rest deepest first,
+                // each grown before the next, from one sweep.
+                for f in unassigned_by_depth(&self.face_chart, self.twin) {
+                    if self.face_chart[f as usize] == NONE {
+                        self.start_chart(f);
+                        self.push_neighbours(f, &mut heap);
+                        self.grow(&mut heap);
+                    }
+                }
+                return swept + unassigned;
+            }
+            swept += unassigned;
             pending = deepest_unassigned(&self.face_chart, self.twin);
-            if pending.is_empty() {
-                break;
+        }
+    }
+
+    /// Takes the queued candidates, cheapest first, while they stay within `max_cost`.
+    fn grow(&mut self, heap: &mut BinaryHeap<Candidate>) {
+        while let Some(cand) = heap.pop() {
+            if self.face_chart[cand.face as usize] != NONE {
+                continue;
+            }
+            // The chart may have changed since this was pushed: re-price it, and queue it
+            // again when it has grown dearer (beyond REPRICE_SLACK).
+            match self.cost(cand.face, cand.chart) {
+                Some(cost) if cost <= self.cfg.max_cost => {
+                    if cost > cand.cost + REPRICE_SLACK {
+                        heap.push(Candidate { cost, ..cand });
+                        continue;
+                    }
+                    self.add(cand.face, cand.chart);
+                    self.push_neighbours(cand.face, heap);
+                }
+                _ => {}
             }
         }
     }
@@ -500,6 +533,13 @@ impl Grower<'_> {
     }
 }
 
+/// Faces, per face of the mesh, that the rounds of [`Grower::grow_all`] may sweep for seeds.
+/// Each round seeds every region of unassigned faces once and sweeps them all; where growth
+/// stalls (costs that barely let a seed take a neighbour, a max_cost near 0), each round adds a
+/// few faces and the sweeps turn quadratic: `max_cost = -1` kept stanford-bunny's segmentation
+/// busy for 71 s, `seam_weight = 3` for 28 s. Past the budget, the rest is seeded from one sweep.
+const SWEEP_BUDGET: usize = 256;
+
 /// How much dearer than its queued price a candidate may have grown and still be taken
 /// (costs are sums of terms of order 1). Every face a chart takes shifts its roundness a
 /// little, so on one large chart nearly every candidate comes out a hair dearer than it was
@@ -512,9 +552,39 @@ const REPRICE_SLACK: f64 = 1e-6;
 /// breadth-first sweep inward from the region's border (its deepest face), ties to the lowest
 /// index. Regions with no border (a whole untouched component) start from their lowest face.
 fn deepest_unassigned(face_chart: &[u32], twin: &[u32]) -> Vec<u32> {
+    let mut seeds = Vec::new();
+    sweep_unassigned(face_chart, twin, |members, depth| {
+        let max_depth = depth.iter().copied().filter(|&d| d != u32::MAX).max();
+        let deepest = members
+            .iter()
+            .zip(depth)
+            .filter(|&(_, &d)| Some(d) == max_depth)
+            .map(|(&f, _)| f)
+            .min();
+        seeds.extend(deepest);
+    });
+    seeds
+}
+
+/// Every unassigned face, deepest first (its depth as [`deepest_unassigned`] measures it), ties
+/// to the lowest index: the seeds, in order, of growth that has stopped paying for its sweeps
+/// (see [`SWEEP_BUDGET`]).
+fn unassigned_by_depth(face_chart: &[u32], twin: &[u32]) -> Vec<u32> {
+    let mut by_depth: Vec<(u32, u32)> = Vec::new();
+    sweep_unassigned(face_chart, twin, |members, depth| {
+        by_depth.extend(depth.iter().zip(members).map(|(&d, &f)| (d, f)));
+    });
+    by_depth.sort_unstable_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)));
+    by_depth.into_iter().map(|(_, f)| f).collect()
+}
+
+/// Calls `visit(members, depth)` for each connected region of unassigned faces, in the order of
+/// their lowest faces: the region's faces, and each one's breadth-first distance (in faces)
+/// from the region's border (a face next to an assigned face or on the mesh boundary), or
+/// from its first face when it has no border.
+fn sweep_unassigned(face_chart: &[u32], twin: &[u32], mut visit: impl FnMut(&[u32], &[u32])) {
     let nf = face_chart.len();
     let mut region = vec![NONE; nf];
-    let mut seeds = Vec::new();
     let mut queue = std::collections::VecDeque::new();
     // Each face's position in its region's member list (valid while that region is swept).
     let mut local = vec![NONE; nf];
@@ -542,8 +612,7 @@ fn deepest_unassigned(face_chart: &[u32], twin: &[u32]) -> Vec<u32> {
             }
         }
         // Breadth-first from its border faces.
-        let mut depth = vec![u32::MAX; 0];
-        depth.resize(members.len(), u32::MAX);
+        let mut depth = vec![u32::MAX; members.len()];
         for (i, &f) in members.iter().enumerate() {
             local[f as usize] = i as u32;
         }
@@ -562,9 +631,7 @@ fn deepest_unassigned(face_chart: &[u32], twin: &[u32]) -> Vec<u32> {
             depth[0] = 0;
             queue.push_back(0);
         }
-        let mut last = queue[0];
         while let Some(i) = queue.pop_front() {
-            last = i;
             let f = members[i];
             for k in 0..3 {
                 let t = twin[(f * 3 + k) as usize];
@@ -578,17 +645,8 @@ fn deepest_unassigned(face_chart: &[u32], twin: &[u32]) -> Vec<u32> {
                 }
             }
         }
-        let max_depth = depth[last];
-        let deepest = members
-            .iter()
-            .zip(&depth)
-            .filter(|&(_, &d)| d == max_depth)
-            .map(|(&f, _)| f)
-            .min()
-            .unwrap_or(start);
-        seeds.push(deepest);
+        visit(&members, &depth);
     }
-    seeds
 }
 
 /// Segments the surface into charts (see the module docs).
@@ -607,14 +665,7 @@ pub fn segment_with(geom: &FaceGeom, twin: &[u32], cfg: &SegmentConfig) -> Chart
             count: 0,
         };
     }
-    let mut g = Grower {
-        geom,
-        twin,
-        cfg,
-        cos_max: cfg.max_angle.clamp(1.0, 179.0).to_radians().cos(),
-        face_chart: vec![NONE; nf],
-        charts: Vec::new(),
-    };
+    let mut g = Grower::new(geom, twin, cfg);
     g.grow_all(&[]);
     for _ in 0..cfg.lloyd_iterations {
         let seeds = g.reseed();
@@ -1234,4 +1285,46 @@ pub fn chart_borders(twin: &[u32], charts: &Charts) -> Vec<u32> {
                 && charts.face_chart[(h / 3) as usize] != charts.face_chart[(t / 3) as usize]
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn stalled_growth_sweeps_for_seeds_a_bounded_number_of_times() {
+        // So low a cost limit that no seed takes a neighbour: every face becomes a chart of
+        // its own, and each round of seeding had added one face per sweep of the rest.
+        let cfg = SegmentConfig {
+            max_cost: 1e-9,
+            ..Default::default()
+        };
+        let (geom, twin) = border::tests::grid(40, &cfg);
+        let nf = geom.area.len();
+        // Round-by-round seeding would sweep about nf / 2 faces per face here.
+        assert!(4 * SWEEP_BUDGET < nf, "a grid too small to tell");
+        let mut g = Grower::new(&geom, &twin, &cfg);
+        let swept = g.grow_all(&[]);
+        assert!(g.face_chart.iter().all(|&c| c != NONE));
+        assert_eq!(g.charts.len(), nf, "no chart grew past its seed");
+        assert!(
+            swept <= (SWEEP_BUDGET + 1) * nf,
+            "{swept} faces swept for seeds, {nf} faces"
+        );
+    }
+
+    #[test]
+    fn growth_that_pays_seeds_each_region_at_its_deepest_face() {
+        // Default costs on a flat grid: one chart grows over everything from one seed, the
+        // deepest face of the whole grid, and the sweeps stay far below the budget.
+        let cfg = SegmentConfig::default();
+        let (geom, twin) = border::tests::grid(20, &cfg);
+        let nf = geom.area.len();
+        let mut g = Grower::new(&geom, &twin, &cfg);
+        let swept = g.grow_all(&[]);
+        assert!(swept <= 2 * nf, "{swept}");
+        let seed = g.charts[0].seed;
+        let first = deepest_unassigned(&vec![NONE; nf], &twin);
+        assert_eq!(first, vec![seed]);
+    }
 }
