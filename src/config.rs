@@ -97,6 +97,48 @@ impl Config {
                 "must be between 0 and 0.1 (a fraction of the bounding-box diagonal)",
             ));
         }
+        let g = &self.segment;
+        if !(g.max_angle > 0.0 && g.max_angle <= 180.0) {
+            return Err(invalid(
+                "segment.max_angle",
+                "must be above 0 and at most 180 degrees",
+            ));
+        }
+        if !(0.0..=180.0).contains(&g.crease_angle) {
+            return Err(invalid(
+                "segment.crease_angle",
+                "must be between 0 (off) and 180 degrees",
+            ));
+        }
+        for (key, w) in [
+            ("segment.normal_weight", g.normal_weight),
+            ("segment.roundness_weight", g.roundness_weight),
+            ("segment.seam_weight", g.seam_weight),
+        ] {
+            if !(w.is_finite() && w >= 0.0) {
+                return Err(invalid(key, "must be 0 or a positive weight"));
+            }
+        }
+        if g.max_cost.is_nan() || g.max_cost <= 0.0 {
+            return Err(invalid(
+                "segment.max_cost",
+                "must be above 0 (a chart takes only neighbours costing at most this)",
+            ));
+        }
+        if g.lloyd_iterations > MAX_LLOYD_ITERATIONS {
+            return Err(invalid(
+                "segment.lloyd_iterations",
+                &format!(
+                    "must be at most {MAX_LLOYD_ITERATIONS} (each regrows every chart of the mesh)"
+                ),
+            ));
+        }
+        if !g.max_stretch.is_finite() || (g.max_stretch != 0.0 && g.max_stretch < 1.0) {
+            return Err(invalid(
+                "segment.max_stretch",
+                "must be 0 (off) or at least 1 (Sander stretch is never below 1)",
+            ));
+        }
         let s = self.param.max_chart_stretch;
         if !s.is_finite() || (s != 0.0 && s < 1.0) {
             return Err(invalid(
@@ -204,6 +246,10 @@ impl Config {
         Ok(())
     }
 }
+
+/// Beyond this many, Lloyd rounds cost seconds on a large asset (each is a segmentation) and
+/// have long stopped moving the charts' seeds.
+const MAX_LLOYD_ITERATIONS: u32 = 100;
 
 /// Beyond this many, packing attempts cost minutes on a large asset and have long stopped
 /// finding anything.
@@ -444,6 +490,28 @@ mod tests {
             let e = err(&format!("[param]\n{key} = {bad}\n"));
             assert!(e.contains(&format!("param.{key}")), "{e}");
         }
+        for (key, bad) in [
+            ("max_angle", "0.0"),
+            ("max_angle", "500.0"),
+            ("max_angle", "nan"),
+            ("crease_angle", "-1.0"),
+            ("crease_angle", "181.0"),
+            ("normal_weight", "-1.0"),
+            ("roundness_weight", "inf"),
+            ("seam_weight", "nan"),
+            ("max_cost", "0.0"),
+            ("max_cost", "-1.0"),
+            ("max_cost", "nan"),
+            ("lloyd_iterations", "101"),
+            ("max_stretch", "0.5"),
+        ] {
+            let e = err(&format!("[segment]\n{key} = {bad}\n"));
+            assert!(e.contains(&format!("segment.{key}")), "{key} = {bad}: {e}");
+        }
+        // The limits' own ends are fine: a cone of 180°, no cost limit, no stretch limit.
+        let ok =
+            "[segment]\nmax_angle = 180.0\nmax_cost = inf\nmax_stretch = 0.0\nseam_weight = 0.0\n";
+        assert!(Config::parse(Path::new("c.toml"), ok).is_ok());
         for (key, bad) in [("attempts", "1001"), ("halve_charts", "1001")] {
             let e = err(&format!("[pack]\n{key} = {bad}\n"));
             assert!(e.contains(&format!("pack.{key}")), "{e}");
