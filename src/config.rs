@@ -476,46 +476,42 @@ mod tests {
     fn out_of_range_value_names_the_key() {
         let e = err("[cleanup]\nweld_tolerance = -1.0\n");
         assert!(e.contains("cleanup.weld_tolerance"), "{e}");
-        for (key, bad) in [
-            ("max_chart_stretch", "0.5"),
-            ("max_chart_conformal", "0.99"),
-            ("max_chart_conformal_share", "-0.001"),
-            ("angle_area_weight", "1.5"),
-            ("sprawl_fill", "-0.1"),
-            ("sprawl_share", "2"),
-            ("max_chart_length", "-1"),
-            ("sprawl_pocket", "-0.5"),
-            ("absorb_share", "1.5"),
+        for (section, key, bad) in [
+            ("param", "max_chart_stretch", "0.5"),
+            ("param", "max_chart_conformal", "0.99"),
+            ("param", "max_chart_conformal_share", "-0.001"),
+            ("param", "angle_area_weight", "1.5"),
+            ("param", "sprawl_fill", "-0.1"),
+            ("param", "sprawl_share", "2"),
+            ("param", "max_chart_length", "-1"),
+            ("param", "sprawl_pocket", "-0.5"),
+            ("param", "absorb_share", "1.5"),
+            ("segment", "max_angle", "0.0"),
+            ("segment", "max_angle", "500.0"),
+            ("segment", "max_angle", "nan"),
+            ("segment", "crease_angle", "-1.0"),
+            ("segment", "crease_angle", "181.0"),
+            ("segment", "normal_weight", "-1.0"),
+            ("segment", "roundness_weight", "inf"),
+            ("segment", "seam_weight", "nan"),
+            ("segment", "max_cost", "0.0"),
+            ("segment", "max_cost", "-1.0"),
+            ("segment", "max_cost", "nan"),
+            ("segment", "lloyd_iterations", "101"),
+            ("segment", "max_stretch", "0.5"),
+            ("pack", "attempts", "1001"),
+            ("pack", "halve_charts", "1001"),
         ] {
-            let e = err(&format!("[param]\n{key} = {bad}\n"));
-            assert!(e.contains(&format!("param.{key}")), "{e}");
-        }
-        for (key, bad) in [
-            ("max_angle", "0.0"),
-            ("max_angle", "500.0"),
-            ("max_angle", "nan"),
-            ("crease_angle", "-1.0"),
-            ("crease_angle", "181.0"),
-            ("normal_weight", "-1.0"),
-            ("roundness_weight", "inf"),
-            ("seam_weight", "nan"),
-            ("max_cost", "0.0"),
-            ("max_cost", "-1.0"),
-            ("max_cost", "nan"),
-            ("lloyd_iterations", "101"),
-            ("max_stretch", "0.5"),
-        ] {
-            let e = err(&format!("[segment]\n{key} = {bad}\n"));
-            assert!(e.contains(&format!("segment.{key}")), "{key} = {bad}: {e}");
+            let e = err(&format!("[{section}]\n{key} = {bad}\n"));
+            assert!(
+                e.contains(&format!("{section}.{key}")),
+                "{key} = {bad}: {e}"
+            );
         }
         // The limits' own ends are fine: a cone of 180°, no cost limit, no stretch limit.
         let ok =
             "[segment]\nmax_angle = 180.0\nmax_cost = inf\nmax_stretch = 0.0\nseam_weight = 0.0\n";
         assert!(Config::parse(Path::new("c.toml"), ok).is_ok());
-        for (key, bad) in [("attempts", "1001"), ("halve_charts", "1001")] {
-            let e = err(&format!("[pack]\n{key} = {bad}\n"));
-            assert!(e.contains(&format!("pack.{key}")), "{e}");
-        }
         // 0 is "off" for both limits.
         let ok = "[param]\nmax_chart_stretch = 0.0\nmax_chart_conformal = 0.0\n";
         assert!(Config::parse(Path::new("c.toml"), ok).is_ok());
