@@ -536,8 +536,10 @@ impl<'a> Grower<'a> {
 /// Faces, per face of the mesh, that the rounds of [`Grower::grow_all`] may sweep for seeds.
 /// Each round seeds every region of unassigned faces once and sweeps them all; where growth
 /// stalls (costs that barely let a seed take a neighbour, a max_cost near 0), each round adds a
-/// few faces and the sweeps turn quadratic: `max_cost = -1` kept stanford-bunny's segmentation
-/// busy for 71 s, `seam_weight = 3` for 28 s. Past the budget, the rest is seeded from one sweep.
+/// few faces and the sweeps turn quadratic: `max_cost = 0.0001` kept stanford-bunny's
+/// segmentation busy for 71 s, `seam_weight = 3` for 28 s (6.4 s and 2.8 s now, most of it
+/// merging the small charts). Past the budget, the rest is seeded from one sweep. The corpus,
+/// CGAL's demo meshes and DamagedHelmet sweep at most 87 faces per face at default settings.
 const SWEEP_BUDGET: usize = 256;
 
 /// How much dearer than its queued price a candidate may have grown and still be taken
