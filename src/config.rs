@@ -133,18 +133,16 @@ impl Config {
                 ),
             ));
         }
-        if !g.max_stretch.is_finite() || (g.max_stretch != 0.0 && g.max_stretch < 1.0) {
-            return Err(invalid(
-                "segment.max_stretch",
-                "must be 0 (off) or at least 1 (Sander stretch is never below 1)",
-            ));
-        }
-        let s = self.param.max_chart_stretch;
-        if !s.is_finite() || (s != 0.0 && s < 1.0) {
-            return Err(invalid(
-                "param.max_chart_stretch",
-                "must be 0 (off) or at least 1 (Sander stretch is never below 1)",
-            ));
+        for (key, s) in [
+            ("segment.max_stretch", g.max_stretch),
+            ("param.max_chart_stretch", self.param.max_chart_stretch),
+        ] {
+            if !s.is_finite() || (s != 0.0 && s < 1.0) {
+                return Err(invalid(
+                    key,
+                    "must be 0 (off) or at least 1 (Sander stretch is never below 1)",
+                ));
+            }
         }
         let c = self.param.max_chart_conformal;
         if !c.is_finite() || (c != 0.0 && c < 1.0) {
