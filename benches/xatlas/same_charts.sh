@@ -42,6 +42,7 @@ fi
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 names=()
+pids=()
 for mesh in "$meshes"/*.obj; do
     name=$(basename "$mesh" .obj)
     names+=("$name")
@@ -65,9 +66,14 @@ for mesh in "$meshes"/*.obj; do
                 --padding "$pad" --atlas-size "$w" "$h" --json "$tmp/$name.uv.eval" > /dev/null
         fi
     ) &
+    pids+=("$!")
     while [ "$(jobs -r | wc -l)" -ge 2 ]; do sleep 0.1; done
 done
-wait
+failed=0
+for pid in "${pids[@]}"; do
+    wait "$pid" || failed=1
+done
+[ "$failed" = 0 ] || { echo "a mesh failed: see the messages above" >&2; exit 1; }
 python3 - "$tmp" "${names[@]}" <<'EOF'
 import json, os, statistics, sys
 tmp, names = sys.argv[1], sys.argv[2:]
