@@ -540,6 +540,16 @@ mod tests {
     }
 
     #[test]
+    fn the_dense_packing_preset_only_raises_the_halving_tries() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/dense-packing.toml");
+        let cfg = Config::load(&path).unwrap();
+        let mut expected = Config::default();
+        assert!(cfg.pack.halve_charts > expected.pack.halve_charts);
+        expected.pack.halve_charts = cfg.pack.halve_charts;
+        assert_eq!(cfg, expected);
+    }
+
+    #[test]
     fn the_shipped_example_parses_and_matches_defaults() {
         let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/default.toml");
         let cfg = Config::load(&path).unwrap();

@@ -1316,3 +1316,29 @@ fn the_low_distortion_preset_bends_and_stretches_less_than_the_defaults() {
     assert!(lower.chart_table.len() > default.chart_table.len());
     assert_eq!(lower.fallback_charts, 0);
 }
+
+#[test]
+fn the_dense_packing_preset_packs_denser_and_keeps_the_maps() {
+    let preset =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/dense-packing.toml");
+    let dense = unfold::config::Config::load(&preset).expect("the preset parses");
+    // The genus-2 sample: more charts worth a cut than the default tries.
+    let asset = asset_of("genus2.obj", unfold::mesh::primitives::genus2(36));
+    let default = unwrap_with(&asset, |_| {});
+    let denser = unwrap_with(&asset, |c| *c = dense.clone());
+    // Its first tries are the default's and later cuts stay only when they pack denser, so
+    // the density can only rise; here it does, by the charts the extra tries cut.
+    assert!(
+        denser.texels_per_unit > default.texels_per_unit,
+        "{} texels per unit with the preset, {} without",
+        denser.texels_per_unit,
+        default.texels_per_unit
+    );
+    assert!(denser.halved_charts > default.halved_charts);
+    assert!(denser.utilization > default.utilization);
+    // Cut pieces keep their maps: angle distortion moves only by the f32 rounding of the
+    // written UVs.
+    let conformal = |s: &unfold::pipeline::UnwrapSummary| s.distortion.conformal_mean.unwrap();
+    assert!((conformal(&denser) - conformal(&default)).abs() < 1e-6);
+    assert_eq!(denser.fallback_charts, 0);
+}
