@@ -360,6 +360,11 @@ fn parse_corner(token: &str, counts: [usize; 3]) -> Result<Corner, String> {
 /// Ear clipping in the plane of the polygon's Newell normal, which handles concave quads and
 /// n-gons that a fan would fold over. If no ear can be found (self-intersecting or degenerate
 /// polygon) the remainder is fanned, so every corner still ends up in a triangle.
+///
+/// Ears are tried from the second corner on, so a convex polygon comes out as the fan from its
+/// first corner: the triangles tinyobjloader, Assimp and three.js make of it, and a quad is
+/// cut along the diagonal from its first corner as the file's author saw it shaded. (Trying
+/// the first corner first cut every convex quad along the other diagonal.)
 fn triangulate(pts: &[[f64; 3]], out: &mut Vec<[usize; 3]>) {
     let n = pts.len();
     if n == 3 {
@@ -386,7 +391,7 @@ fn triangulate(pts: &[[f64; 3]], out: &mut Vec<[usize; 3]>) {
     let mut ring: Vec<usize> = (0..n).collect();
     while ring.len() > 3 {
         let m = ring.len();
-        let ear = (0..m).find(|&i| {
+        let ear = (1..m).chain(0..1).find(|&i| {
             let (a, b, c) = (ring[(i + m - 1) % m], ring[i], ring[(i + 1) % m]);
             if cross(p2[a], p2[b], p2[c]) <= 0.0 {
                 return false;
@@ -607,6 +612,16 @@ mod tests {
         // Polygon area by shoelace is 1.5; all triangles positive and summing to it.
         assert!((area - 1.5).abs() < 1e-12, "area {area}");
         assert_eq!(a.mesh.faces.len(), 2);
+    }
+
+    #[test]
+    fn convex_polygons_are_fanned_from_their_first_corner() {
+        let quad = parse_str("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n").unwrap();
+        assert_eq!(quad.mesh.faces, vec![[0, 1, 2], [0, 2, 3]]);
+        // A convex pentagon, not in the xy plane.
+        let penta =
+            parse_str("v 0 0 0\nv 0 2 0\nv 0 3 1\nv 0 2 2\nv 0 0 2\nf 1 2 3 4 5\n").unwrap();
+        assert_eq!(penta.mesh.faces, vec![[0, 1, 2], [0, 2, 3], [0, 3, 4]]);
     }
 
     #[test]

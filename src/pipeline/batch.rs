@@ -206,8 +206,9 @@ pub fn in_shard(name: &str, k: u32, n: u32) -> bool {
 /// where the pieces pack denser (`[pack] halve_charts`). 37: charts that faer factorised
 /// supernodally are factorised simplicially (`[param] portable_solves`: last bits of their UVs).
 /// 38: segmentation whose growth stalls seeds the rest from one sweep (configs whose costs
-/// barely let charts grow; the defaults' outputs are unchanged).
-const OUTPUT_REVISION: u32 = 38;
+/// barely let charts grow; the defaults' outputs are unchanged). 39: convex OBJ polygons are
+/// triangulated as the fan from their first corner (quads were cut along the other diagonal).
+const OUTPUT_REVISION: u32 = 39;
 
 /// The asset's content key: unfold's version, the run settings, the effective config, the
 /// input's bytes and those of the files a `.gltf` references. `None` if the input cannot be

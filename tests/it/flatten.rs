@@ -206,8 +206,15 @@ fn checker(py: &Path, tool: &Path, src: &Path, out: &Path) -> impl Fn(&str) -> s
     }
 }
 
-/// No flips, overlaps, padding violations, UVs outside the square, non-disk or mirrored charts.
+/// No flips, overlaps, padding violations, UVs outside the square, non-disk or mirrored charts,
+/// and no error: among them, the output's triangles must be the original's (a quad cut along
+/// its other diagonal is a face the original does not have).
 fn assert_checker_finds_nothing_wrong(find: &impl Fn(&str) -> serde_json::Value, name: &str) {
+    assert_eq!(
+        find("errors"),
+        serde_json::json!([]),
+        "{name}: checker errors"
+    );
     for k in [
         "flipped_faces",
         "overlapping_face_pairs",
