@@ -206,6 +206,7 @@ pub struct Placement {
 }
 
 /// A chart at one scale and turn, ready to place.
+#[derive(Clone)]
 struct Oriented {
     angle: f64,
     /// Scale and the turned chart's lower-left corner, which place its vertices at
@@ -835,6 +836,7 @@ impl<'a> Packer<'a> {
 /// attempts ended ([`pack_denser`]): all but the two pieces are rasterised already, in all
 /// their turns. A chart is taken only if its shape and density are the same, bit for bit, so
 /// the packing places exactly what it would have after rasterising it again.
+#[derive(Clone)]
 pub struct Rasters {
     scale: f64,
     padding: u32,
@@ -867,6 +869,7 @@ impl Rasters {
 }
 
 /// One chart's orientations in [`Rasters`], with what they were made from.
+#[derive(Clone)]
 struct Kept {
     uv: Vec<[f64; 2]>,
     faces: Vec<[u32; 3]>,

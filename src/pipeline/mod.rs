@@ -318,15 +318,20 @@ fn halve_for_packing(
         .collect();
     // Most hull area saved first; ties by chart.
     cuts.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
-    let mut best = packed;
-    for (_, c, side) in cuts.into_iter().take(cfg.halve_charts as usize) {
-        if max_charts > 0 && best.flat.cut.charts.len() >= max_charts as usize {
-            break;
-        }
+    let tries: Vec<(usize, Vec<usize>)> = cuts
+        .into_iter()
+        .take(cfg.halve_charts as usize)
+        .map(|(_, c, side)| (c, side))
+        .collect();
+    // One try: chart `c` of `best` cut, packed denser than `best` or `None`.
+    let cut_and_pack = |best: &Packed,
+                        (c, side): &(usize, Vec<usize>),
+                        rasters: &mut pack::Rasters|
+     -> Result<Option<Packed>, PipelineError> {
         // Pieces keep the chart's id and the next free one, so the charts still to try keep
         // theirs.
-        let Some(flat) = param::halve::halve(&best.flat, &topo.twin, c, &side) else {
-            continue;
+        let Some(flat) = param::halve::halve(&best.flat, &topo.twin, *c, side) else {
+            return Ok(None);
         };
         let (density, _) = chart_densities(mesh, surface, &flat.cut.charts, &cfg.material_density);
         let denser = pack::pack_denser(
@@ -335,15 +340,82 @@ fn halve_for_packing(
             best.atlas.texels_per_unit,
             rasters,
         )?;
-        if let Some(atlas) = denser {
-            best = Packed {
-                flat,
-                atlas,
-                density,
-            };
+        Ok(denser.map(|atlas| Packed {
+            flat,
+            atlas,
+            density,
+        }))
+    };
+    keep_in_order(
+        packed,
+        &tries,
+        rasters,
+        |best| max_charts > 0 && best.flat.cut.charts.len() >= max_charts as usize,
+        cut_and_pack,
+    )
+}
+
+/// Runs `tries` in order, each on the state the ones kept before it left (`attempt` returns
+/// the new state to keep a try, `None` to drop it), stopping when `done`: what a plain loop
+/// would keep, faster. Most of the packer's tries find nothing denser (about 55 % on the corpus
+/// and CGAL's meshes), and the try after a dropped one starts from the same state, so each try
+/// runs beside the next (on a core the packing leaves idle: one packing keeps about 1.2 cores
+/// busy). When the first is kept, the second's work is dropped and it is tried again on the
+/// new state; when no idle thread took the second, it runs after the first on the same thread
+/// and is skipped then, so a busy machine does no extra work. `scratch` is working memory an
+/// attempt may reuse from the one before (the packer's rasters): a copy for the second.
+fn keep_in_order<S, T, R, E>(
+    mut state: S,
+    tries: &[T],
+    scratch: &mut R,
+    done: impl Fn(&S) -> bool,
+    attempt: impl Fn(&S, &T, &mut R) -> Result<Option<S>, E> + Sync,
+) -> Result<S, E>
+where
+    S: Send + Sync,
+    T: Sync,
+    R: Clone + Send,
+    E: Send,
+{
+    use std::sync::atomic::{AtomicBool, Ordering};
+    let mut k = 0;
+    while k < tries.len() && !done(&state) {
+        let Some(next) = tries.get(k + 1) else {
+            if let Some(s) = attempt(&state, &tries[k], scratch)? {
+                state = s;
+            }
+            break;
+        };
+        let kept = AtomicBool::new(false);
+        let mut spare = scratch.clone();
+        let (first, second) = rayon::join(
+            || {
+                let r = attempt(&state, &tries[k], scratch);
+                if matches!(r, Ok(Some(_))) {
+                    kept.store(true, Ordering::Release);
+                }
+                r
+            },
+            || {
+                if kept.load(Ordering::Acquire) {
+                    return Ok(None);
+                }
+                attempt(&state, next, &mut spare)
+            },
+        );
+        if let Some(s) = first? {
+            state = s;
+            k += 1;
+            continue;
         }
+        // The first was dropped, so the second ran on the state it would have run on.
+        *scratch = spare;
+        if let Some(s) = second? {
+            state = s;
+        }
+        k += 2;
     }
-    Ok(best)
+    Ok(state)
 }
 
 /// Atlases of more charts than this are not cut for packing: one chart's cut moves little of
@@ -553,4 +625,80 @@ pub fn unwrap_observed(
             ),
         },
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The plain loop [`keep_in_order`] stands for.
+    fn one_by_one(
+        mut state: Vec<u64>,
+        tries: &[u64],
+        done: impl Fn(&Vec<u64>) -> bool,
+        attempt: impl Fn(&Vec<u64>, &u64) -> Result<Option<Vec<u64>>, u64>,
+    ) -> Result<Vec<u64>, u64> {
+        for t in tries {
+            if done(&state) {
+                break;
+            }
+            if let Some(s) = attempt(&state, t)? {
+                state = s;
+            }
+        }
+        Ok(state)
+    }
+
+    #[test]
+    fn tries_run_in_pairs_keep_what_a_loop_keeps() {
+        // A try is kept, dropped or fails by a hash of the state it runs on and itself, so a
+        // try run on the wrong state, or a kept result taken from the wrong try, changes the
+        // outcome.
+        let mix = |s: &Vec<u64>, t: u64| {
+            s.iter()
+                .chain([&t])
+                .fold(0x9e37_79b9_7f4a_7c15u64, |h, &x| {
+                    let z = (h ^ x).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+                    (z ^ (z >> 31)).wrapping_mul(0x94d0_49bb_1331_11eb)
+                })
+        };
+        let attempt = |s: &Vec<u64>, &t: &u64| -> Result<Option<Vec<u64>>, u64> {
+            match mix(s, t) % 40 {
+                0 => Err(t),
+                h if h < 18 => Ok(Some(s.iter().copied().chain([t]).collect())),
+                _ => Ok(None),
+            }
+        };
+        let pools = [1, 2, 3].map(|n| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(n)
+                .build()
+                .unwrap()
+        });
+        let (mut kept, mut failed) = (0, 0);
+        for seed in 0..300u64 {
+            let tries: Vec<u64> = (0..seed % 11).map(|i| seed * 1000 + i).collect();
+            let cap = (seed % 4) as usize + 1;
+            let done = |s: &Vec<u64>| seed % 3 == 0 && s.len() >= cap;
+            let expected = one_by_one(Vec::new(), &tries, done, attempt);
+            match &expected {
+                Ok(s) => kept += s.len(),
+                Err(_) => failed += 1,
+            }
+            for pool in &pools {
+                let mut runs = 0usize;
+                let got = pool.install(|| {
+                    keep_in_order(Vec::new(), &tries, &mut runs, done, |s, t, _| attempt(s, t))
+                });
+                assert_eq!(
+                    got,
+                    expected,
+                    "seed {seed}, {} threads",
+                    pool.current_num_threads()
+                );
+            }
+        }
+        // The cases cover keeping, dropping and failing.
+        assert!(kept > 100 && failed > 10, "{kept} kept, {failed} failed");
+    }
 }
