@@ -361,9 +361,10 @@ fn halve_for_packing(
 /// and CGAL's meshes), and the try after a dropped one starts from the same state, so each try
 /// runs beside the next (on a core the packing leaves idle: one packing keeps about 1.2 cores
 /// busy). When the first is kept, the second's work is dropped and it is tried again on the
-/// new state; when no idle thread took the second, it runs after the first on the same thread
-/// and is skipped then, so a busy machine does no extra work. `scratch` is working memory an
-/// attempt may reuse from the one before (the packer's rasters): a copy for the second.
+/// new state; when no idle thread took the second, it runs after the first on the same thread,
+/// and only if the first was dropped, so a busy machine does no extra work. `scratch` is
+/// working memory an attempt may reuse from the one before (the packer's rasters): a copy for
+/// the second.
 fn keep_in_order<S, T, R, E>(
     mut state: S,
     tries: &[T],
@@ -686,9 +687,8 @@ mod tests {
                 Err(_) => failed += 1,
             }
             for pool in &pools {
-                let mut runs = 0usize;
                 let got = pool.install(|| {
-                    keep_in_order(Vec::new(), &tries, &mut runs, done, |s, t, _| attempt(s, t))
+                    keep_in_order(Vec::new(), &tries, &mut (), done, |s, t, _| attempt(s, t))
                 });
                 assert_eq!(
                     got,
