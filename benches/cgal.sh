@@ -15,11 +15,9 @@ set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
 root=$(cd "$here/.." && pwd)
 tools=$root/../shared/tools
-env=${UNFOLD_EVAL_ENV:-$HOME/.cache/unfold-eval}
 cache=$HOME/.cache/unfold-cgal
 out=${1:-$(mktemp -d)}
-[ -x "$env/bin/python" ] || bash "$tools/setup_eval_env.sh" "$env"
-py=$env/bin/python
+source "$root/benches/eval_env.sh"
 if [ ! -d "$cache/obj" ]; then
     mkdir -p "$cache/pkg"
     (cd "$cache/pkg" && apt-get download libcgal-demo > /dev/null 2>&1) \

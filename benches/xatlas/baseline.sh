@@ -12,10 +12,8 @@ here=$(cd "$(dirname "$0")" && pwd)
 root=$(cd "$here/../.." && pwd)
 meshes=${UNFOLD_MESHES:-$root/../shared/meshes}
 tools=$root/../shared/tools
-env=${UNFOLD_EVAL_ENV:-$HOME/.cache/unfold-eval}
 out=${1:-$here/baseline.json}
-[ -x "$env/bin/python" ] || bash "$tools/setup_eval_env.sh" "$env"
-py=$env/bin/python
+source "$root/benches/eval_env.sh"
 tmp=$(mktemp -d)
 version=$("$py" -c "import importlib.metadata as m; print(m.version('xatlas'))")
 {

@@ -16,11 +16,9 @@ here=$(cd "$(dirname "$0")" && pwd)
 root=$(cd "$here/../.." && pwd)
 meshes=${UNFOLD_MESHES:-$root/../shared/meshes}
 tools=$root/../shared/tools
-env=${UNFOLD_EVAL_ENV:-$HOME/.cache/unfold-eval}
 res=${1:-1024}
 pad=${2:-2}
-[ -x "$env/bin/python" ] || bash "$tools/setup_eval_env.sh" "$env"
-py=$env/bin/python
+source "$root/benches/eval_env.sh"
 (cd "$root" && cargo build --release --quiet)
 bin=$root/target/release/unfold
 uv_cache=$HOME/.cache/unfold-uvunwrap
